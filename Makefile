@@ -1,0 +1,46 @@
+# linetrack-analysis: every target does its own set-up (see README.md).
+SYSPYTHON ?= python3
+VENV      := .venv
+PY        := $(VENV)/bin/python
+SETUP     := $(SYSPYTHON) linetrack_analysis/environment.py
+
+.PHONY: help setup setup-debian test lint format report lab lock bench clean
+
+help:
+	@echo "make report   verification, notebooks and PDF reports into reports/"
+	@echo "make test     lint + the test suite"
+	@echo "make lab      JupyterLab on the project's kernel"
+	@echo "make bench    the benchmarks in benchmarks/"
+	@echo "make lock     regenerate requirements.lock from pyproject.toml"
+
+setup:
+	@$(SETUP) python
+
+setup-debian:
+	@$(SETUP) debian
+
+lint: setup
+	$(VENV)/bin/ruff check linetrack_analysis tests benchmarks
+	$(VENV)/bin/ruff format --check linetrack_analysis tests benchmarks
+
+format: setup
+	$(VENV)/bin/ruff format linetrack_analysis tests benchmarks
+	$(VENV)/bin/ruff check --fix linetrack_analysis tests benchmarks
+
+test: setup lint
+	$(PY) -m pytest
+
+report: setup
+	$(PY) -m linetrack_analysis.cli report --out reports
+
+lab: setup
+	$(VENV)/bin/jupyter lab --notebook-dir=notebooks
+
+bench: setup
+	@for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+lock:
+	@$(SETUP) lock
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis

@@ -1,0 +1,80 @@
+"""The ``linetrack`` command line: check, report, exit statuses."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from linetrack_analysis.cli import main
+
+
+def test_check_json(capsys):
+    status = main(["check", "--json"])
+    out = capsys.readouterr().out
+    data = json.loads(out)
+    assert status == 0
+    ids = [e["id"] for e in data["equations"]]
+    assert ids == [str(i) for i in range(1, 17)]
+    for item in data["equations"]:
+        assert set(item) >= {
+            "id",
+            "verdict",
+            "printed",
+            "derived",
+            "agrees_when",
+            "counterexample",
+            "note",
+        }
+    eq7 = data["equations"][6]
+    assert eq7["verdict"] == "differs" and eq7["counterexample"]["c1"] > 0
+
+
+def test_check_table(capsys):
+    assert main(["check"]) == 0
+    out = capsys.readouterr().out
+    assert "(7)" in out and "differs" in out and "typo" in out
+
+
+def test_report_writes_markdown_and_json(tmp_path):
+    out = tmp_path / "reports"
+    assert main(["report", "--out", str(out)]) == 0
+    md = (out / "verification.md").read_text()
+    assert "| (7) | **differs**" in md
+    assert json.loads((out / "verification.json").read_text())["consistent"] is True
+
+
+def test_report_is_reproducible(tmp_path):
+    for name in ("a", "b"):
+        assert main(["report", "--out", str(tmp_path / name)]) == 0
+    for fname in ("verification.md", "verification.json"):
+        assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
+
+
+def test_report_to_a_file_is_an_input_error(tmp_path, capsys):
+    target = tmp_path / "not-a-folder"
+    target.write_text("keep")
+    assert main(["report", "--out", str(target)]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert target.read_text() == "keep"
+
+
+def test_console_script_runs():
+    proc = subprocess.run(
+        [sys.executable, "-m", "linetrack_analysis.cli", "check"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "consistency checks" in proc.stdout
+
+
+def test_unknown_subcommand_exits_2():
+    proc = subprocess.run(
+        [sys.executable, "-m", "linetrack_analysis.cli", "frobnicate"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2

@@ -1,0 +1,76 @@
+"""The environment declaration: schema validation and the bootstrap's errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from linetrack_analysis.environment import ROOT, EnvironmentError_, load_environment
+
+GOOD = (ROOT / "environment.toml").read_text()
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    p = tmp_path / "environment.toml"
+    p.write_text(text)
+    return p
+
+
+def test_repository_declaration_is_valid():
+    env = load_environment()
+    assert env.python_version == f"{sys.version_info[0]}.{sys.version_info[1]}"
+    assert env.lock.exists()
+    assert "texlive-xetex" in env.debian_packages
+
+
+def test_lock_pins_every_dependency_exactly():
+    env = load_environment()
+    lines = [ln.split(";")[0].strip() for ln in env.lock.read_text().splitlines()]
+    pins = [ln for ln in lines if ln and not ln.startswith("#")]
+    assert pins and all("==" in ln for ln in pins)
+    names = {ln.split("==")[0].lower() for ln in pins}
+    assert {
+        "sympy",
+        "casadi",
+        "control",
+        "numpy",
+        "scipy",
+        "matplotlib",
+        "pytest",
+        "hypothesis",
+    } <= names
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace("[python]", "[python]\nversoin = '3.11'"), "python.versoin"),
+        (lambda t: t.replace('version = "3.11"', "version = 3.11"), "python.version"),
+        (lambda t: t.replace('version = "3.11"', 'version = "three"'), "python.version"),
+        (lambda t: t.replace("schema = 1", "schema = 2"), "schema"),
+        (lambda t: t + "\n[extra]\nx = 1\n", "[extra]"),
+        (lambda t: t.replace('kernel = "linetrack-analysis"\n', ""), "jupyter.kernel"),
+        (
+            lambda t: t.replace('packages = ["texlive-xetex"', 'packages = [1, "texlive-xetex"'),
+            "debian.packages",
+        ),
+    ],
+)
+def test_bad_declarations_name_the_key(tmp_path, edit, message):
+    bad = edit(GOOD)
+    assert bad != GOOD
+    with pytest.raises(EnvironmentError_, match=message.replace("[", r"\[").replace("]", r"\]")):
+        load_environment(_write(tmp_path, bad))
+
+
+def test_bootstrap_usage_error_exits_2():
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "linetrack_analysis" / "environment.py"), "nonsense"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2 and "usage" in proc.stderr
