@@ -28,8 +28,15 @@ def main() -> None:
     t_import = time.perf_counter()
     import sympy as sp  # noqa: F401
 
-    from linetrack_analysis import geometry, interaction, kinematics, kurashiki, lyapunov, paper
-    from linetrack_analysis import verification
+    from linetrack_analysis import (
+        geometry,
+        interaction,
+        kinematics,
+        kurashiki,
+        lyapunov,
+        paper,
+        verification,
+    )
 
     import_s = time.perf_counter() - t_import
     eq7 = paper.printed("7").printed.rhs
