@@ -9,34 +9,13 @@ the verdicts on Eqs. (1)-(16) from :mod:`.verification`.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from .files import atomic_write
 from .verification import VerificationReport, verify
 
-__all__ = ["atomic_write", "render_markdown", "write_verification"]
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename.
-
-    Parameters
-    ----------
-    path : pathlib.Path
-        The destination; its folder must exist.
-    text : str
-        The content (UTF-8, ``\\n`` line endings).
-    """
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+__all__ = ["render_markdown", "write_verification"]
 
 
 def _cell(text: str) -> str:

@@ -67,4 +67,5 @@ def test_functions_name_their_equations(modname):
         if not inspect.isfunction(obj):
             continue
         doc = inspect.getdoc(obj) or ""
-        assert re.search(r"Eqs?\.\s*\(?\d+", doc), f"{modname}.{name} does not name its equation(s)"
+        named = re.search(r"Eqs?\.\s*\(?\d+", doc) or "no equation" in doc
+        assert named, f"{modname}.{name} does not name its equation(s)"

@@ -1,0 +1,234 @@
+r"""The closed loop as CasADi functions, generated from the sympy derivation.
+
+Nothing here is typed by hand: every expression is a sympy result of
+:mod:`.geometry`, :mod:`.kinematics` or :mod:`.lyapunov`, translated into
+CasADi ``SX`` by :func:`to_casadi` (``sympy.lambdify`` onto CasADi's
+functions). Two models of the same loop:
+
+*image model* (:func:`image_closed_loop`)
+    the state :math:`(c_1, c_3)` with Eq. (11) and the law Eq. (14);
+*world model* (:func:`world_closed_loop`)
+    the unicycle pose :math:`(x, y, \theta)` with Eq. (10), where
+    :math:`\omega` comes from Eq. (14) applied to :math:`(c_1, c_3)` as a camera
+    measures them: two points of the floor line, ``spacing`` either side of
+    the robot's foot on the line, are projected by the pinhole model and
+    Eq. (6) is applied to their images (:func:`camera_measurement`).
+
+The line is general: it passes through ``(px, py)`` with direction
+``alpha`` (the paper's is ``y = 0``: ``px = py = alpha = 0``).
+
+Parameter vectors: ``p = (K1, K2, K3, f, h, s)`` (:data:`PARAMS`) and
+``line = (px, py, alpha, spacing)`` (:data:`LINE`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import cache
+
+import casadi as ca
+import sympy as sp
+
+from . import geometry, kinematics, lyapunov
+from .symbols import K1, K2, K3, c1, c3, f, h, omega, s, theta, u1, u2, v1, v2, x, y
+
+__all__ = [
+    "LINE",
+    "PARAMS",
+    "camera_measurement",
+    "casadi_to_sympy",
+    "image_closed_loop",
+    "line_symbols",
+    "to_casadi",
+    "world_closed_loop",
+]
+
+#: Order of the closed loop's parameter vector ``p``.
+PARAMS: tuple[sp.Symbol, ...] = (K1, K2, K3, f, h, s)
+_px, _py, _alpha, _spacing = sp.symbols("px py alpha spacing", real=True)
+#: Order of the line's parameter vector.
+LINE: tuple[sp.Symbol, ...] = (_px, _py, _alpha, _spacing)
+
+_CASADI_NAMESPACE = {
+    "sin": ca.sin,
+    "cos": ca.cos,
+    "tan": ca.tan,
+    "atan": ca.atan,
+    "atan2": ca.atan2,
+    "sqrt": ca.sqrt,
+    "exp": ca.exp,
+    "log": ca.log,
+    "Abs": ca.fabs,
+    "abs": ca.fabs,
+    "sign": ca.sign,
+    "pi": ca.pi,
+}
+
+
+def line_symbols() -> tuple[sp.Symbol, ...]:
+    """The symbols ``(px, py, alpha, spacing)`` of the line's parameter vector.
+
+    Returns
+    -------
+    tuple of sympy.Symbol
+        Used by :func:`camera_measurement` for the two points of Eq. (6).
+    """
+    return LINE
+
+
+def to_casadi(
+    exprs: Sequence[sp.Expr], args: Sequence[sp.Symbol], values: Sequence[ca.SX]
+) -> list[ca.SX]:
+    """Translate sympy expressions into CasADi ``SX`` (for any of Eqs. 1-16).
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+        The expressions.
+    args : sequence of sympy.Symbol
+        Their free symbols, in order.
+    values : sequence of casadi.SX
+        The CasADi scalars that replace ``args``.
+
+    Returns
+    -------
+    list of casadi.SX
+        One ``SX`` per expression (``sympy.lambdify`` onto CasADi's functions).
+    """
+    fn = sp.lambdify(list(args), list(exprs), modules=[_CASADI_NAMESPACE])
+    return [ca.SX(e) for e in fn(*values)]
+
+
+def _split(sym: ca.SX) -> list[ca.SX]:
+    return [sym[i] for i in range(sym.shape[0])]
+
+
+@cache
+def image_closed_loop() -> ca.Function:
+    """The image model: Eq. (11) closed by Eq. (14), as ``f(c, p) -> dc/dt``.
+
+    Returns
+    -------
+    casadi.Function
+        ``image_closed_loop(c[2], p[6]) -> (dc[2], omega, V)`` with
+        ``p = (K1, K2, K3, f, h, s)``; also returns the input of Eq. (14) and
+        the Lyapunov function of Eq. (12).
+    """
+    c = ca.SX.sym("c", 2)
+    p = ca.SX.sym("p", len(PARAMS))
+    args = (c1, c3, *PARAMS)
+    vals = [*_split(c), *_split(p)]
+    loop = lyapunov.closed_loop()
+    exprs = [loop[0], loop[1], lyapunov.control_law(), lyapunov.lyapunov_function()]
+    d1, d3, w, V = to_casadi(exprs, args, vals)
+    return ca.Function(
+        "image_closed_loop", [c, p], [ca.vertcat(d1, d3), w, V], ["c", "p"], ["dc", "omega", "V"]
+    )
+
+
+@cache
+def _measurement_expressions() -> tuple[list[sp.Expr], tuple[sp.Symbol, ...]]:
+    """Sympy expressions of (c1, c3, omega, V) measured from the pose (Eqs. 6, 12, 14)."""
+    ca_, sa_ = sp.cos(_alpha), sp.sin(_alpha)
+    foot = (x - _px) * ca_ + (y - _py) * sa_  # the robot's foot on the line, as a line parameter
+    images = []
+    for offset in (-_spacing, _spacing):
+        lam_i = foot + offset
+        images.append(geometry.project_floor_point(_px + lam_i * ca_, _py + lam_i * sa_))
+    obs = geometry.two_point_observation().xreplace(
+        {u1: images[0][0], v1: images[0][1], u2: images[1][0], v2: images[1][1]}
+    )
+    k1, k3 = obs[0], obs[1]
+    omega = lyapunov.control_law().xreplace({c1: k1, c3: k3})
+    V = lyapunov.lyapunov_function().xreplace({c1: k1, c3: k3})
+    return [k1, k3, omega, V], (x, y, theta, *PARAMS, *LINE)
+
+
+@cache
+def camera_measurement() -> ca.Function:
+    """What the camera measures at a pose: Eq. (6) on two projected floor points.
+
+    Returns
+    -------
+    casadi.Function
+        ``camera_measurement(q[3], p[6], line[4]) -> (c[2], omega, V)``:
+        the coefficients of Eq. (2) from Eq. (6), the law Eq. (14) and
+        Eq. (12) evaluated on them.
+    """
+    q = ca.SX.sym("q", 3)
+    p = ca.SX.sym("p", len(PARAMS))
+    line = ca.SX.sym("line", len(LINE))
+    exprs, args = _measurement_expressions()
+    k1, k3, w, V = to_casadi(exprs, args, [*_split(q), *_split(p), *_split(line)])
+    return ca.Function(
+        "camera_measurement",
+        [q, p, line],
+        [ca.vertcat(k1, k3), w, V],
+        ["q", "p", "line"],
+        ["c", "omega", "V"],
+    )
+
+
+@cache
+def world_closed_loop() -> ca.Function:
+    """The world model: the unicycle Eq. (10) with omega from the measured Eq. (14).
+
+    Returns
+    -------
+    casadi.Function
+        ``world_closed_loop(q[3], p[6], line[4]) -> dq[3]`` for the pose
+        ``q = (x, y, theta)``.
+    """
+    q = ca.SX.sym("q", 3)
+    p = ca.SX.sym("p", len(PARAMS))
+    line = ca.SX.sym("line", len(LINE))
+    _, w, _ = camera_measurement()(q, p, line)
+    rates = kinematics.unicycle()
+    speed = p[PARAMS.index(s)]
+    dx, dy, dth = to_casadi(list(rates), (theta, s, omega), [q[2], speed, w])
+    return ca.Function(
+        "world_closed_loop", [q, p, line], [ca.vertcat(dx, dy, dth)], ["q", "p", "line"], ["dq"]
+    )
+
+
+_OPS = {
+    ca.OP_ADD: lambda a, b: a + b,
+    ca.OP_SUB: lambda a, b: a - b,
+    ca.OP_MUL: lambda a, b: a * b,
+    ca.OP_DIV: lambda a, b: a / b,
+    ca.OP_NEG: lambda a: -a,
+    ca.OP_SQ: lambda a: a**2,
+    ca.OP_POW: lambda a, b: a**b,
+    ca.OP_CONSTPOW: lambda a, b: a**b,
+    ca.OP_SQRT: sp.sqrt,
+    ca.OP_TWICE: lambda a: 2 * a,
+    ca.OP_INV: lambda a: 1 / a,
+    ca.OP_FABS: sp.Abs,
+    ca.OP_SIN: sp.sin,
+    ca.OP_COS: sp.cos,
+    ca.OP_TAN: sp.tan,
+}
+
+
+def casadi_to_sympy(expr: ca.SX, names: dict[str, sp.Symbol]) -> sp.Expr:
+    """Translate a scalar CasADi ``SX`` back into sympy by walking its graph.
+
+    Used to print CasADi's Jacobian of Eqs. (11) + (14) in the paper's symbols.
+
+    Parameters
+    ----------
+    expr : casadi.SX
+        A scalar expression.
+    names : dict
+        CasADi symbol names (``"p_0"`` ...) to sympy symbols.
+
+    Returns
+    -------
+    sympy.Expr
+        The same expression. Raises ``KeyError`` for an operation it does not know.
+    """
+    if expr.is_symbolic():
+        return names[expr.name()]
+    if expr.is_constant():
+        return sp.nsimplify(float(expr))
+    return _OPS[expr.op()](*[casadi_to_sympy(expr.dep(i), names) for i in range(expr.n_dep())])

@@ -1,0 +1,288 @@
+r"""Linearisation of the closed loop, Eqs. (11) + (14), at the equilibrium :math:`c = 0`.
+
+CasADi differentiates the image model (:mod:`.casadi_model`) symbolically in
+the parameters :math:`(K_1, K_2, K_3, f, h, s)`; sympy does the same on its own
+closed loop as a cross-check. With :math:`a = f s / h`,
+
+.. math:: A = \begin{bmatrix} -K_2/K_1 & -a K_3/K_1 \\ a & 0 \end{bmatrix},
+   \qquad \lambda^2 + \frac{K_2}{K_1}\lambda + \frac{a^2 K_3}{K_1} = 0,
+
+so :math:`\omega_n = |a|\sqrt{K_3/K_1}` and
+:math:`\zeta = K_2 / (2 |a| \sqrt{K_1 K_3})`: both poles are in the open
+left half-plane for positive gains and :math:`s \ne 0`. The loop is
+critically damped on :math:`K_2 = 2 |a| \sqrt{K_1 K_3}`
+(:func:`critical_damping_gain`). :func:`closed_forms` derives these from the
+trace and determinant of :math:`A`, not by hand.
+
+python-control is the numeric engine: :func:`linearize` builds ``ct.ss`` and
+reads ``ct.poles`` and ``ct.damp``. ``damp`` reports each pole's own
+:math:`(\omega_n, \zeta)`; for a complex pair these equal the closed forms,
+for two real poles each reports :math:`\zeta = 1` and
+:math:`\omega_n = |\lambda_i|`, while the closed-form :math:`\zeta > 1`
+classifies the loop as overdamped.
+
+References
+----------
+.. [1] K. Ogata, *Modern Control Engineering*, 5th ed., Sec. 5-3 (second-order
+   systems: natural frequency and damping ratio).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any
+
+import casadi as ca
+import control as ct
+import numpy as np
+import sympy as sp
+
+from . import casadi_model, lyapunov
+from .scenario import Scenario
+from .symbols import K1, K2, K3, c1, c3, f, h, s
+
+__all__ = [
+    "Linearization",
+    "closed_forms",
+    "critical_damping_gain",
+    "damping_class",
+    "jacobian_casadi",
+    "jacobian_casadi_sympy",
+    "jacobian_sympy",
+    "linearize",
+]
+
+
+@cache
+def jacobian_casadi() -> ca.Function:
+    """CasADi's Jacobian of Eqs. (11) + (14) at ``c = 0``, symbolic in the parameters.
+
+    Returns
+    -------
+    casadi.Function
+        ``A(p[6]) -> A[2x2]`` with ``p = (K1, K2, K3, f, h, s)``; its output
+        expression is simplified ``SX``.
+    """
+    c = ca.SX.sym("c", 2)
+    p = ca.SX.sym("p", len(casadi_model.PARAMS))
+    dc, _, _ = casadi_model.image_closed_loop()(c, p)
+    A = ca.simplify(ca.substitute(ca.jacobian(dc, c), c, ca.DM.zeros(2)))
+    return ca.Function("A", [p], [ca.densify(A)], ["p"], ["A"])
+
+
+@cache
+def jacobian_casadi_sympy() -> sp.Matrix:
+    """CasADi's Jacobian of Eqs. (11) + (14) at ``c = 0``, translated into sympy.
+
+    Returns
+    -------
+    sympy.Matrix
+        2x2, in ``K1, K2, K3, f, h, s``.
+    """
+    p = ca.SX.sym("p", len(casadi_model.PARAMS))
+    A = jacobian_casadi()(p)
+    names = {f"p_{i}": sym for i, sym in enumerate(casadi_model.PARAMS)}
+    return sp.Matrix(
+        2, 2, lambda i, j: sp.simplify(casadi_model.casadi_to_sympy(A[int(i), int(j)], names))
+    )
+
+
+@cache
+def jacobian_sympy() -> sp.Matrix:
+    """sympy's Jacobian of Eqs. (11) + (14) at ``c = 0`` (the cross-check).
+
+    Returns
+    -------
+    sympy.Matrix
+        2x2, in ``K1, K2, K3, f, h, s``.
+    """
+    loop = lyapunov.closed_loop()
+    J = loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
+    return J.applyfunc(sp.simplify)
+
+
+@cache
+def closed_forms() -> dict[str, sp.Expr]:
+    r"""Closed forms of the linearisation of Eqs. (11) + (14), from trace and determinant.
+
+    Returns
+    -------
+    dict
+        ``trace``, ``det``, ``eigenvalues`` (a tuple, ``-`` root first),
+        ``omega_n`` :math:`= \sqrt{\det A}`, ``zeta``
+        :math:`= -\mathrm{tr} A / (2\sqrt{\det A})`, ``slowest_decay``
+        (the smaller :math:`-\mathrm{Re}\,\lambda`) valid for
+        :math:`\zeta \ge 1`, and ``decay_underdamped`` :math:`= \zeta\omega_n`
+        for :math:`\zeta < 1`; all in ``K1, K2, K3, f, h, s``.
+    """
+    pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3)}
+    back = {v: k for k, v in pos.items()}
+    A = jacobian_sympy().xreplace(pos)
+    tr, det = sp.simplify(A.trace()), sp.factor(A.det())
+    lam = sp.Symbol("lambda")
+    roots = sp.solve(A.charpoly(lam).as_expr(), lam)
+    # Label the roots by their real parts at an overdamped reference point.
+    ref = {pos[K1]: 1, pos[K2]: 10, pos[K3]: 1, f: 1, h: 1, s: 1}
+    fast, slow = sorted(roots, key=lambda r: float(sp.re(sp.N(r.subs(ref)))))
+    omega_n = sp.sqrt(det)
+    out = {
+        "trace": tr,
+        "det": det,
+        "eigenvalues": (sp.simplify(fast), sp.simplify(slow)),
+        "omega_n": sp.simplify(omega_n),
+        "zeta": sp.simplify(-tr / (2 * omega_n)),
+        "slowest_decay": sp.simplify(-slow),
+        "decay_underdamped": sp.simplify(-tr / 2),
+    }
+    return {
+        k: (tuple(e.xreplace(back) for e in v) if isinstance(v, tuple) else v.xreplace(back))
+        for k, v in out.items()
+    }
+
+
+def critical_damping_gain() -> sp.Expr:
+    r"""The :math:`K_2` of critical damping, :math:`\zeta = 1` in the linearised Eqs. (11) + (14).
+
+    Returns
+    -------
+    sympy.Expr
+        :math:`2 (f|s|/h)\sqrt{K_1 K_3}`, solved from the closed-form ``zeta``.
+    """
+    pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3, f, h)}
+    back = {v: k for k, v in pos.items()}
+    zeta = closed_forms()["zeta"].xreplace(pos)
+    (sol,) = sp.solve(sp.Eq(zeta, 1), pos[K2])
+    return sp.simplify(sol).xreplace(back)
+
+
+def damping_class(zeta: float | None, tol: float = 1e-9) -> str:
+    """Classify a damping ratio of the linearised Eqs. (11) + (14).
+
+    Parameters
+    ----------
+    zeta : float or None
+        The closed-form damping ratio; None when ``omega_n = 0`` (``s = 0``).
+    tol : float
+        Relative band around 1 called critical.
+
+    Returns
+    -------
+    str
+        ``"overdamped"``, ``"critically damped"``, ``"underdamped"`` or
+        ``"marginal"`` (a pole at 0, ``s = 0``).
+    """
+    if zeta is None:
+        return "marginal"
+    if abs(zeta - 1) <= tol:
+        return "critically damped"
+    return "overdamped" if zeta > 1 else "underdamped"
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """The linearised closed loop of a scenario (Eqs. 11 + 14 at ``c = 0``).
+
+    Attributes
+    ----------
+    A : numpy.ndarray
+        The 2x2 Jacobian, numeric (CasADi).
+    A_symbolic : sympy.Matrix
+        The same, symbolic in the parameters (CasADi's, in sympy form).
+    eigenvalues : numpy.ndarray
+        ``ct.poles`` of the state-space model, sorted by real part.
+    omega_n : float
+        Closed-form natural frequency ``sqrt(det A)``.
+    zeta : float or None
+        Closed-form damping ratio; None when ``omega_n = 0``.
+    damping : str
+        :func:`damping_class` of ``zeta``.
+    damp : dict
+        python-control's ``damp``: each pole's own ``wn`` and ``zeta``.
+    system : control.StateSpace
+        ``ss(A, 0, I, 0)``: the free linear response, ``dc/dt = A c``.
+    closed_forms : dict
+        :func:`closed_forms` evaluated at the scenario (floats).
+    """
+
+    A: np.ndarray
+    A_symbolic: sp.Matrix
+    eigenvalues: np.ndarray
+    omega_n: float
+    zeta: float | None
+    damping: str
+    damp: dict[str, list[float | None]]
+    system: Any = field(repr=False)
+    closed_forms: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The object printed by ``linetrack linearize --json``.
+
+        Returns
+        -------
+        dict
+            ``A``, ``A_symbolic`` (sympy strings), ``eigenvalues`` (``[re, im]``
+            pairs), ``omega_n``, ``zeta`` (null when undefined), ``damping``,
+            ``damp`` and ``closed_forms`` (strings).
+        """
+        return {
+            "A": self.A.tolist(),
+            "A_symbolic": [[sp.sstr(e) for e in row] for row in self.A_symbolic.tolist()],
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in self.eigenvalues],
+            "omega_n": self.omega_n,
+            "zeta": self.zeta,
+            "damping": self.damping,
+            "damp": self.damp,
+            "closed_forms": {
+                k: ([sp.sstr(e) for e in v] if isinstance(v, tuple) else sp.sstr(v))
+                for k, v in closed_forms().items()
+            },
+        }
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def linearize(scenario: Scenario) -> Linearization:
+    """Linearise the closed loop, Eqs. (11) + (14), of a scenario at ``c = 0``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The gains, ``f``, ``h`` and ``s``.
+
+    Returns
+    -------
+    Linearization
+        CasADi's Jacobian, python-control's poles and damping, the closed forms.
+    """
+    pvec = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
+    A = np.array(jacobian_casadi()(pvec).full(), dtype=float)
+    system = ct.ss(A, np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)))
+    poles = np.asarray(ct.poles(system), dtype=complex)
+    poles = poles[np.lexsort((poles.imag, poles.real))]
+    with np.errstate(invalid="ignore", divide="ignore"):  # a pole at 0 (s = 0) has no zeta
+        wn, zeta_each, _ = ct.damp(system, doprint=False)
+    values = dict(zip((sym.name for sym in casadi_model.PARAMS), pvec, strict=True))
+    subs = {sym: values[sym.name] for sym in casadi_model.PARAMS}
+    forms = closed_forms()
+    omega_n = float(forms["omega_n"].subs(subs))
+    zeta = None if omega_n == 0 else float(forms["zeta"].subs(subs))
+    numeric_forms = {
+        "trace": float(forms["trace"].subs(subs)),
+        "det": float(forms["det"].subs(subs)),
+        "eigenvalues": [complex(sp.N(e.subs(subs))) for e in forms["eigenvalues"]],
+    }
+    return Linearization(
+        A=A,
+        A_symbolic=jacobian_casadi_sympy(),
+        eigenvalues=poles,
+        omega_n=omega_n,
+        zeta=zeta if zeta is None or math.isfinite(zeta) else None,
+        damping=damping_class(zeta),
+        damp={"wn": [_finite(w) for w in wn], "zeta": [_finite(z) for z in zeta_each]},
+        system=system,
+        closed_forms=numeric_forms,
+    )

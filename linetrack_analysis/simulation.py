@@ -1,0 +1,339 @@
+r"""Nonlinear simulation of the closed loop, two independent ways (CVODES).
+
+*In the image*: :math:`(c_1, c_3)` integrated by Eq. (11) with the law
+Eq. (14). *On the floor*: the unicycle pose integrated by Eq. (10), with
+:math:`\omega` from Eq. (14) applied to the coefficients the camera measures:
+two floor points of the line projected by the pinhole model and Eq. (6)
+(:mod:`.casadi_model`). The two must agree to the integrator's tolerance;
+:attr:`SimulationResult.image_world_max_diff` says how well they do.
+
+Leaving the model's domain (:math:`|\theta| \to \pi/2`: the image line
+parallel to the v axis, :math:`|c_1| \to \infty`) or an integrator failure
+ends the record at the last valid sample and sets :attr:`SimulationResult.status`;
+no NaN or infinity is ever written.
+
+The outputs are sampled every ``dt`` (0.01 s for the paper's scenario):
+:func:`write_csv` writes ``t, x, y, theta, c1, c3, omega, V``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from . import casadi_model, geometry, kinematics, metrics
+from .files import atomic_write
+from .scenario import Scenario
+from .symbols import c1, c3, f, h, theta, y
+
+__all__ = [
+    "DOMAIN_MARGIN",
+    "STATUSES",
+    "SimulationResult",
+    "initial_coefficients",
+    "simulate",
+    "state_for_coefficients",
+    "write_csv",
+]
+
+#: The model's domain is |theta| < pi/2 - DOMAIN_MARGIN (|c1| < cot(DOMAIN_MARGIN)).
+DOMAIN_MARGIN = 1e-6
+#: Possible values of :attr:`SimulationResult.status`.
+STATUSES = ("ok", "left_domain", "integration_failed")
+CSV_COLUMNS = ("t", "x", "y", "theta", "c1", "c3", "omega", "V")
+
+
+@cache
+def _coefficients_of_pose():
+    k1, k3 = geometry.normalised_line()
+    return sp.lambdify((y, theta, f, h), [k1, k3], "math")
+
+
+def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
+    """The image coefficients ``(c1, c3)`` of the scenario's initial pose (Eqs. 3, 5).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The initial pose and the line.
+
+    Returns
+    -------
+    tuple of float
+        ``(c1, c3)`` of the projection at the pose relative to the line.
+    """
+    rel_theta, rel_y = scenario.relative_pose
+    k1, k3 = _coefficients_of_pose()(rel_y, rel_theta, scenario.f, scenario.h)
+    return float(k1), float(k3)
+
+
+def state_for_coefficients(
+    k1: sp.Expr, k3: sp.Expr, f_: sp.Expr = 1, h_: sp.Expr = 1
+) -> dict[str, sp.Expr]:
+    """The exact pose relative to the line that gives ``(c1, c3)`` (Eqs. 3 and 4 inverted).
+
+    Parameters
+    ----------
+    k1, k3 : sympy.Expr
+        The coefficients, e.g. the paper's stated ``(1, 1)``.
+    f_, h_ : sympy.Expr
+        Focal length and height.
+
+    Returns
+    -------
+    dict
+        ``{"theta": ..., "y": ...}`` as exact sympy numbers.
+    """
+    pose = kinematics.pose_from_image()
+    subs = {c1: sp.sympify(k1), c3: sp.sympify(k3), f: sp.sympify(f_), h: sp.sympify(h_)}
+    return {
+        "theta": sp.simplify(pose[theta].subs(subs)),
+        "y": sp.nsimplify(sp.simplify(pose[y].subs(subs))),
+    }
+
+
+def _integrate(
+    fn: ca.Function, x0: np.ndarray, extra: list[Any], t: np.ndarray, rtol: float, atol: float
+) -> tuple[np.ndarray, str, str]:
+    """CVODES over the grid ``t``; on failure, chunk the grid to keep what succeeded."""
+    n = x0.size
+    xs = ca.SX.sym("x", n)
+    ps = [ca.SX.sym(f"p{i}", len(e)) for i, e in enumerate(extra)]
+    out = fn(xs, *ps)
+    rhs = out[0] if isinstance(out, tuple) else out  # the first output is the rate
+    dae = {"x": xs, "p": ca.vertcat(*ps), "ode": rhs}
+    opts = {
+        "abstol": atol,
+        "reltol": rtol,
+        "show_eval_warnings": False,
+        "disable_internal_warnings": True,
+        "max_num_steps": 100000,
+    }
+    pvec = np.concatenate([np.asarray(e, dtype=float) for e in extra])
+
+    def run(start: np.ndarray, grid: np.ndarray) -> np.ndarray:
+        integ = ca.integrator("closed_loop", "cvodes", dae, float(grid[0]), grid, opts)
+        return np.asarray(integ(x0=start, p=pvec)["xf"].full(), dtype=float)
+
+    try:
+        return run(x0, t), "ok", ""
+    except RuntimeError:
+        pass
+    out = [x0.reshape(n, 1)]
+    chunk = max(2, t.size // 50)
+    i = 0
+    while i < t.size - 1:
+        grid = t[i : min(t.size, i + chunk + 1)]
+        try:
+            part = run(out[-1][:, -1], grid)
+        except RuntimeError as exc:
+            msg = str(exc).splitlines()[-1] if str(exc) else "CVODES failed"
+            return (
+                np.hstack(out),
+                "integration_failed",
+                f"integration failed after t = {t[i]:.6g}: {msg}",
+            )
+        out.append(part[:, 1:])
+        i += grid.size - 1
+    return np.hstack(out), "ok", ""
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A closed-loop run in the image and on the floor.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was simulated.
+    t : numpy.ndarray
+        Sample times (truncated at a domain exit or failure).
+    x, y, theta : numpy.ndarray
+        The world pose (Eq. 10).
+    c1, c3 : numpy.ndarray
+        The image coefficients measured by the camera at that pose (Eq. 6).
+    omega : numpy.ndarray
+        The input of Eq. (14).
+    V : numpy.ndarray
+        The Lyapunov function, Eq. (12).
+    image_c : numpy.ndarray
+        ``(2, n)``: the image model's own ``(c1, c3)`` (Eq. 11).
+    status : str
+        One of :data:`STATUSES`.
+    message : str
+        Why the record ended early, if it did.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    c1: np.ndarray
+    c3: np.ndarray
+    omega: np.ndarray
+    V: np.ndarray
+    image_c: np.ndarray
+    status: str
+    message: str
+
+    @property
+    def image_world_max_diff(self) -> float:
+        """Largest ``|c_image - c_world|`` over the record (both coefficients)."""
+        return float(np.abs(self.image_c - np.vstack([self.c1, self.c3])).max())
+
+    @property
+    def relative_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Heading and signed distance relative to the line: the paper's ``(theta, y)``."""
+        px, py = self.scenario.line_point
+        a = self.scenario.line_angle
+        dist = -(self.x - px) * math.sin(a) + (self.y - py) * math.cos(a)
+        rel = np.remainder(self.theta - a + np.pi, 2 * np.pi) - np.pi
+        return rel, dist
+
+    def summary(self) -> dict[str, Any]:
+        """The run in numbers (definitions in :mod:`.metrics`), for Eqs. (10)-(15).
+
+        Returns
+        -------
+        dict
+            ``status``, ``final`` state, ``settling_time`` and its band,
+            ``converged``, ``peak`` and ``overshoot`` of c1, c3, y, theta
+            (pose relative to the line), peak ``|omega|``, whether V decreased
+            monotonically, and the image/world agreement. JSON-ready: no NaN.
+        """
+        sc = self.scenario
+        rel_theta, rel_y = self.relative_pose
+        signals = {"c1": self.c1, "c3": self.c3, "y": rel_y, "theta": rel_theta}
+        settle = metrics.settling_time(self.t, np.vstack([self.c1, self.c3]), sc.settle_fraction)
+        ok_v, rise = metrics.monotone_nonincreasing(self.V)
+        k = -1
+        return {
+            "scenario": sc.name,
+            "status": self.status,
+            "message": self.message,
+            "samples": int(self.t.size),
+            "initial": {"c1": float(self.c1[0]), "c3": float(self.c3[0]), "V": float(self.V[0])},
+            "final": {
+                "t": float(self.t[k]),
+                "x": float(self.x[k]),
+                "y": float(self.y[k]),
+                "theta": float(self.theta[k]),
+                "c1": float(self.c1[k]),
+                "c3": float(self.c3[k]),
+                "omega": float(self.omega[k]),
+                "V": float(self.V[k]),
+            },
+            "settle_band": f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from then on",
+            "settling_time": settle,
+            "converged": self.status == "ok" and settle is not None,
+            "peak": {name: metrics.peak(z) for name, z in signals.items()}
+            | {"omega": metrics.peak(self.omega)},
+            "overshoot": {name: metrics.overshoot(z) for name, z in signals.items()},
+            "V_monotone": ok_v,
+            "V_max_increase": rise,
+            "image_world_max_diff": self.image_world_max_diff,
+        }
+
+
+def _domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -> int:
+    """Number of leading samples inside the domain and finite."""
+    bad = ~np.isfinite(states).all(axis=0) | ~np.isfinite(image_c).all(axis=0)
+    bad |= np.abs(rel_theta) >= math.pi / 2 - DOMAIN_MARGIN
+    bad |= np.abs(image_c[0]) >= 1 / math.tan(DOMAIN_MARGIN)
+    idx = np.nonzero(bad)[0]
+    return int(idx[0]) if idx.size else states.shape[1]
+
+
+def simulate(scenario: Scenario) -> SimulationResult:
+    """Simulate the closed loop, Eqs. (10), (11), (14), in the image and on the floor.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Gains, camera, speed, initial pose, line and simulation settings.
+
+    Returns
+    -------
+    SimulationResult
+        Both trajectories on the common valid part of the grid.
+    """
+    t = np.linspace(0.0, (scenario.n_samples - 1) * scenario.dt, scenario.n_samples)
+    p = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
+    line = [*scenario.line_point, scenario.line_angle, scenario.spacing]
+    c0 = np.array(initial_coefficients(scenario))
+    image_c, st_i, msg_i = _integrate(
+        casadi_model.image_closed_loop(), c0, [p], t, scenario.rtol, scenario.atol
+    )
+    q0 = np.array([scenario.x0, scenario.y0, scenario.theta0])
+    q, st_w, msg_w = _integrate(
+        casadi_model.world_closed_loop(), q0, [p, line], t, scenario.rtol, scenario.atol
+    )
+    n = min(image_c.shape[1], q.shape[1])
+    status = "ok" if st_i == st_w == "ok" else "integration_failed"
+    message = "; ".join(
+        m for m in (msg_i and f"image model: {msg_i}", msg_w and f"world model: {msg_w}") if m
+    )
+    image_c, q, t = image_c[:, :n], q[:, :n], t[:n]
+    meas = casadi_model.camera_measurement().map(n)
+    c_w, w, V = (
+        np.asarray(v.full(), dtype=float)
+        for v in meas(q, ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(line), 1, n))
+    )
+    states = np.vstack([q, c_w, w, V])
+    rel_theta = np.remainder(q[2] - scenario.line_angle + np.pi, 2 * np.pi) - np.pi
+    end = _domain_end(rel_theta, image_c, states)
+    if end < n:
+        status = "left_domain"
+        message = f"left the model's domain (|theta| -> pi/2) at t = {t[end]:.6g} s; record ends at t = {t[max(end - 1, 0)]:.6g} s"
+        end = max(end, 1)
+    sl = slice(0, end)
+    return SimulationResult(
+        scenario=scenario,
+        t=t[sl],
+        x=q[0, sl],
+        y=q[1, sl],
+        theta=q[2, sl],
+        c1=c_w[0, sl],
+        c3=c_w[1, sl],
+        omega=w[0, sl],
+        V=V[0, sl],
+        image_c=image_c[:, sl],
+        status=status,
+        message=message,
+    )
+
+
+def write_csv(result: SimulationResult, path: Path) -> None:
+    """Write the trajectory, columns ``t, x, y, theta, c1, c3, omega, V`` (Eqs. 10-14).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    path : pathlib.Path
+        The file; written atomically, 12 significant digits, ``\\n`` endings.
+    """
+    cols = [
+        result.t,
+        result.x,
+        result.y,
+        result.theta,
+        result.c1,
+        result.c3,
+        result.omega,
+        result.V,
+    ]
+    data = np.vstack(cols)
+    if not np.isfinite(data).all():
+        raise ValueError("refusing to write a non-finite value to the trajectory CSV")
+    lines = [",".join(CSV_COLUMNS)]
+    lines += [",".join(f"{v:.12g}" for v in row) for row in data.T]
+    atomic_write(path, "\n".join(lines) + "\n")
