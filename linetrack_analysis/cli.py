@@ -13,6 +13,10 @@ Subcommands
     Simulate the closed loop in the image and on the floor; write
     ``trajectory.csv``, ``summary.json`` and the figures into ``DIR``
     (default ``reports/simulation``) and print the summary.
+``linetrack sweep [--scenario FILE] [--grid FILE] [--out DIR] [--json]``
+    Sweep (K1, K2, K3, s), linear and nonlinear; write ``sweep.csv``,
+    ``sweep_summary.json`` and the plots into ``DIR`` (default
+    ``reports/sweep``). Ctrl-C leaves no half-written file.
 ``linetrack report [--out DIR]``
     Write the verification, the linearisation and the simulation of the
     paper's scenario into ``DIR`` (default ``reports``).
@@ -159,6 +163,86 @@ def _print_summary(summary: dict) -> None:
     print(f"image and world models agree to {summary['image_world_max_diff']:.2e}")
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from . import sweep
+
+    scenario = _scenario(args.scenario)
+    try:
+        grid = sweep.load_grid(args.grid)
+    except sweep.GridError as exc:
+        raise InputError(f"grid: {exc}") from None
+    out = _out_dir(args.out)
+    est = sweep.estimate(grid)
+    print(
+        f"sweep: {grid.n_points} grid points x {max(1, len(grid.poses))} initial poses = "
+        f"{int(est['loops'])} closed loops; about {est['memory_mb']:.0f} MB",
+        file=sys.stderr,
+    )
+    try:
+        with tqdm(total=int(est["loops"]), unit="loop", file=sys.stderr, disable=None) as bar:
+            result = sweep.run_sweep(grid, scenario, progress=bar.update)
+        paths = _write_sweep(result, out)
+    except KeyboardInterrupt:
+        print("linetrack: interrupted; no result file was written", file=sys.stderr)
+        return 130
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_sweep(summary)
+        for path in paths:
+            print(f"wrote {path}")
+    return 0
+
+
+def _write_sweep(result, out: Path) -> list[Path]:
+    from . import plots, sweep
+    from .files import atomic_write
+
+    figures = {
+        "sweep_heatmaps.png": plots.plot_sweep_heatmaps(result),
+        "pole_paths.png": plots.plot_pole_paths(result),
+        "linear_vs_nonlinear.png": plots.plot_linear_vs_nonlinear(result),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "sweep.csv", out / "sweep_summary.json"]
+    sweep.write_csv(result, paths[0])
+    atomic_write(paths[1], json.dumps(result.summary(), indent=2) + "\n")
+    for name, fig in figures.items():
+        plots.save_figure(fig, out / name)
+        paths.append(out / name)
+    return paths
+
+
+def _print_sweep(summary: dict) -> None:
+    print(
+        f"closed loops: {summary['closed_loops']}, converged: {summary['converged']}, "
+        f"linear/nonlinear disagreements on y overshoot: {summary['disagreements']}"
+    )
+    print(f"criterion: {summary['criterion']}")
+    for label in ("best", "best_at_scenario_speed", "paper"):
+        rec = summary[label]
+        if rec is None:
+            print(f"{label}: none meets the criterion")
+            continue
+        ts = rec["settling_time"]
+        print(
+            f"{label}: K1 = {rec['K1']:.4g}, K2 = {rec['K2']:.4g}, K3 = {rec['K3']:.4g}, s = {rec['s']:.4g}: "
+            f"settling {'n/a' if ts is None else f'{ts:.3f} s'}, overshoot y {rec['overshoot_y']:.3g}, "
+            f"peak |omega| {rec['peak_omega']:.3g} rad/s, zeta {rec['zeta']:.3g}"
+        )
+    v = summary["validation"]
+    print(
+        f"batch simulator vs {v['reference']} on {v['sample']} loops: max |error| = {v['max_abs_error']:.2e}"
+    )
+    tm = summary["timing"]
+    print(
+        f"nonlinear: {tm['nonlinear_loops_per_second']:.0f} closed loops/s; total {tm['total_seconds']:.1f} s"
+    )
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .files import atomic_write
     from .linearization import linearize
@@ -205,6 +289,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--json", action="store_true", help="print the summary as JSON")
     sim.set_defaults(run=_cmd_simulate)
+    sw = sub.add_parser("sweep", help="sweep the gains and speed")
+    sw.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
+    sw.add_argument("--grid", metavar="FILE", help="grid TOML (default: the packaged grid)")
+    sw.add_argument("--out", default="reports/sweep", help="output folder (default: reports/sweep)")
+    sw.add_argument("--json", action="store_true", help="print the summary as JSON")
+    sw.set_defaults(run=_cmd_sweep)
     report = sub.add_parser("report", help="write the reports")
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
     report.set_defaults(run=_cmd_report)

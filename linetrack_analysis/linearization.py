@@ -45,13 +45,17 @@ from .symbols import K1, K2, K3, c1, c3, f, h, s
 
 __all__ = [
     "Linearization",
+    "batch_linear_quantities",
     "closed_forms",
     "critical_damping_gain",
     "damping_class",
+    "free_response",
     "jacobian_casadi",
     "jacobian_casadi_sympy",
     "jacobian_sympy",
+    "k2_root_locus_system",
     "linearize",
+    "transition_coefficients",
 ]
 
 
@@ -285,4 +289,162 @@ def linearize(scenario: Scenario) -> Linearization:
         damp={"wn": [_finite(w) for w in wn], "zeta": [_finite(z) for z in zeta_each]},
         system=system,
         closed_forms=numeric_forms,
+    )
+
+
+_lam1, _lam2, _t = sp.symbols("lambda1 lambda2 t")
+
+
+@cache
+def transition_coefficients() -> dict[str, tuple[sp.Expr, sp.Expr]]:
+    r"""Closed form of :math:`e^{At}` for the 2x2 linearisation of Eqs. (11) + (14).
+
+    By Cayley-Hamilton, :math:`e^{At} = \alpha_0(t) I + \alpha_1(t) A` with
+    :math:`e^{\lambda_i t} = \alpha_0 + \alpha_1 \lambda_i` for both
+    eigenvalues; solved here by sympy, and its limit for a double eigenvalue
+    (critical damping).
+
+    Returns
+    -------
+    dict
+        ``{"distinct": (alpha0, alpha1), "double": (alpha0, alpha1)}`` in the
+        symbols ``lambda1, lambda2, t`` (``double`` in ``lambda1, t``).
+    """
+    a0, a1 = sp.symbols("alpha0 alpha1")
+    sol = sp.solve(
+        [sp.exp(_lam1 * _t) - a0 - a1 * _lam1, sp.exp(_lam2 * _t) - a0 - a1 * _lam2],
+        [a0, a1],
+        dict=True,
+    )[0]
+    distinct = (sp.simplify(sol[a0]), sp.simplify(sol[a1]))
+    double = tuple(sp.simplify(sp.limit(e, _lam2, _lam1)) for e in distinct)
+    return {"distinct": distinct, "double": double}
+
+
+@cache
+def _numeric_transition():
+    forms = transition_coefficients()
+    distinct = sp.lambdify((_lam1, _lam2, _t), forms["distinct"], "numpy", cse=True)
+    double = sp.lambdify((_lam1, _t), forms["double"], "numpy", cse=True)
+    return distinct, double
+
+
+@cache
+def _numeric_closed_forms():
+    forms = closed_forms()
+    args = casadi_model.PARAMS
+    return {
+        "A": sp.lambdify(args, tuple(jacobian_sympy()), "numpy"),
+        "eigenvalues": sp.lambdify(args, forms["eigenvalues"], "numpy"),
+        "omega_n": sp.lambdify(args, forms["omega_n"], "numpy"),
+        "zeta": sp.lambdify(args, forms["zeta"], "numpy"),
+    }
+
+
+def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
+    """The closed forms of the linearised Eqs. (11) + (14) for many parameter sets.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+
+    Returns
+    -------
+    dict
+        ``A`` (N, 2, 2), ``eigenvalues`` (N, 2) complex (fast first),
+        ``omega_n``, ``zeta`` (NaN where ``omega_n = 0``), ``slowest_pole``
+        (the largest real part).
+    """
+    fns = _numeric_closed_forms()
+    cols = [params[:, i].astype(complex) for i in range(6)]
+    real_cols = [params[:, i] for i in range(6)]
+    lam = np.stack(
+        [np.asarray(v, dtype=complex) * np.ones(len(params)) for v in fns["eigenvalues"](*cols)],
+        axis=1,
+    )
+    lam = lam[np.arange(len(params))[:, None], np.argsort(lam.real, axis=1, kind="stable")]
+    n = len(params)
+    A = np.stack(
+        [np.asarray(e, dtype=float) * np.ones(n) for e in fns["A"](*real_cols)], axis=1
+    ).reshape(n, 2, 2)
+    wn = np.asarray(fns["omega_n"](*real_cols), dtype=float) * np.ones(len(params))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(wn > 0, np.asarray(fns["zeta"](*real_cols), dtype=float), np.nan)
+    return {
+        "A": A,
+        "eigenvalues": lam,
+        "omega_n": wn,
+        "zeta": zeta,
+        "slowest_pole": lam.real.max(axis=1),
+    }
+
+
+def free_response(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The linearised free response :math:`c(t) = e^{At} c_0` in closed form (Eqs. 11 + 14 at 0).
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    c0 : numpy.ndarray
+        ``(N, 2)`` initial ``(c1, c3)``.
+    t : numpy.ndarray
+        ``(T,)`` times.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N, 2, T)``.
+    """
+    q = batch_linear_quantities(params)
+    lam = q["eigenvalues"]
+    A = q["A"]
+    distinct, double = _numeric_transition()
+    l1, l2 = lam[:, :1], lam[:, 1:]
+    tt = t[None, :].astype(complex)
+    close = (np.abs(l1 - l2) <= 1e-7 * np.maximum(1.0, np.abs(l1)))[:, 0]
+    a0 = np.empty((len(params), t.size))
+    a1 = np.empty((len(params), t.size))
+    far = ~close
+    if far.any():
+        v0, v1 = distinct(l1[far], l2[far], tt)
+        a0[far], a1[far] = np.real(v0), np.real(v1)
+    if close.any():
+        v0, v1 = double(0.5 * (l1[close] + l2[close]), tt)
+        a0[close], a1[close] = np.real(v0), np.real(v1)
+    Ac0 = np.einsum("nij,nj->ni", A, c0)
+    return a0[:, None, :] * c0[:, :, None] + a1[:, None, :] * Ac0[:, :, None]
+
+
+def k2_root_locus_system(K1_: float, K3_: float, f_: float, h_: float, s_: float) -> Any:
+    r"""The linearised Eqs. (11) + (14) written as a feedback loop in :math:`K_2`.
+
+    :math:`A` is affine in :math:`K_2` with a rank-one slope,
+    :math:`A = A_0 - K_2 B C`, so its poles as :math:`K_2` varies are the root
+    locus of :math:`C (sI - A_0)^{-1} B` (python-control's ``root_locus_map``).
+    :math:`A_0`, :math:`B`, :math:`C` are derived from the symbolic Jacobian.
+
+    Parameters
+    ----------
+    K1_, K3_, f_, h_, s_ : float
+        The fixed parameters.
+
+    Returns
+    -------
+    control.StateSpace
+        ``ss(A0, B, C, 0)``.
+    """
+    A = jacobian_sympy()
+    slope = A.diff(K2)
+    assert slope.rank() == 1 and A.subs(K2, 0) + K2 * slope == A
+    col = next(j for j in range(2) if any(e != 0 for e in slope[:, j]))
+    B = slope[:, col]
+    C = sp.Matrix([[1 if j == col else 0 for j in range(2)]])
+    assert B * C == slope
+    subs = {K1: K1_, K3: K3_, f: f_, h: h_, s: s_}
+    A0 = np.array(A.subs(K2, 0).subs(subs).tolist(), dtype=float)
+    # A = A0 + K2 * B C = A0 - K2 * (-B) C
+    return ct.ss(
+        A0, -np.array(B.subs(subs).tolist(), dtype=float), np.array(C.tolist(), dtype=float), 0
     )

@@ -125,3 +125,52 @@ def monotone_nonincreasing(v: np.ndarray, rtol: float = 1e-9) -> tuple[bool, flo
         return True, 0.0
     rise = float(max(0.0, np.diff(v).max()))
     return rise <= rtol * float(np.abs(v).max()), rise
+
+
+def overshoot_batch(z: np.ndarray) -> np.ndarray:
+    """:func:`overshoot` for many signals at once.
+
+    Parameters
+    ----------
+    z : numpy.ndarray
+        ``(N, T)``: one signal per row, ``z[:, 0]`` the initial values.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` overshoots; NaN where ``z[:, 0] == 0`` (undefined).
+    """
+    z = np.asarray(z, dtype=float)
+    z0 = z[:, 0]
+    across = (-np.sign(z0))[:, None] * z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.maximum(0.0, across.max(axis=1)) / np.abs(z0)
+    return np.where(z0 == 0, np.nan, out)
+
+
+def settling_time_batch(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) -> np.ndarray:
+    """:func:`settling_time` for many vector signals at once.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        ``(T,)`` sample times.
+    signals : numpy.ndarray
+        ``(N, m, T)``.
+    fraction : float
+        The band, in (0, 1).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` settling times; NaN where the last sample is outside the band.
+    """
+    norm = np.abs(np.asarray(signals, dtype=float)).max(axis=1)
+    band = fraction * norm[:, :1]
+    outside = norm > band
+    rev_first = np.argmax(outside[:, ::-1], axis=1)
+    last = norm.shape[1] - 1 - rev_first
+    any_out = outside.any(axis=1)
+    idx = np.minimum(last + 1, norm.shape[1] - 1)
+    out = np.where(any_out, t[idx], 0.0)
+    return np.where(any_out & (last == norm.shape[1] - 1), np.nan, out)

@@ -16,8 +16,17 @@ from matplotlib.figure import Figure
 
 from .files import atomic_write_bytes
 from .simulation import SimulationResult
+from .sweep import SweepResult
 
-__all__ = ["plot_coefficients", "plot_lyapunov_and_input", "plot_path", "save_figure"]
+__all__ = [
+    "plot_coefficients",
+    "plot_linear_vs_nonlinear",
+    "plot_lyapunov_and_input",
+    "plot_path",
+    "plot_pole_paths",
+    "plot_sweep_heatmaps",
+    "save_figure",
+]
 
 
 def plot_coefficients(result: SimulationResult) -> Figure:
@@ -128,3 +137,144 @@ def save_figure(fig: Figure, path: Path, dpi: int = 110) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     atomic_write_bytes(path, buf.getvalue())
+
+
+def _nearest(values: np.ndarray, target: float) -> float:
+    return float(values[np.argmin(np.abs(np.log(values) - np.log(target)))])
+
+
+def plot_sweep_heatmaps(result: SweepResult) -> Figure:
+    r"""Decay rate, overshoot of y and settling time over (K2, K3): Eqs. (11) + (14) swept.
+
+    The slice is at the grid's K1 and s nearest the scenario's, for the first
+    initial pose; the paper's gains and the critical-damping curve
+    :math:`K_2 = 2 (f s/h)\sqrt{K_1 K_3}` are marked.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three heat maps side by side.
+    """
+    from . import linearization
+
+    sc = result.scenario
+    r = result.rows
+    k1 = _nearest(result.grid.axes["K1"], sc.K1)
+    sv = _nearest(result.grid.axes["s"], sc.s)
+    mask = (r["K1"] == k1) & (r["s"] == sv) & (r["ic"] == 0)
+    k2s, k3s = result.grid.axes["K2"], result.grid.axes["K3"]
+
+    def grid_of(col: str, fn=lambda v: v) -> np.ndarray:
+        z = np.full((k3s.size, k2s.size), np.nan)
+        for k2v, k3v, val in zip(r["K2"][mask], r["K3"][mask], r[col][mask], strict=True):
+            z[np.searchsorted(k3s, k3v), np.searchsorted(k2s, k2v)] = fn(val)
+        return z
+
+    panels = [
+        ("decay rate -Re(slowest pole) [1/s]", grid_of("slowest_pole", lambda v: -v), "viridis"),
+        ("overshoot of y (nonlinear)", grid_of("overshoot_y"), "magma"),
+        ("settling time [s] (nonlinear)", grid_of("settling_time"), "cividis"),
+    ]
+    fig = Figure(figsize=(13.5, 4.2), layout="constrained")
+    axes = fig.subplots(1, 3, sharey=True)
+    crit = linearization.critical_damping_gain()
+    from .symbols import K1, K3, f, h, s
+
+    k3_line = np.geomspace(k3s[0], k3s[-1], 200)
+    k2_line = np.array(
+        [float(crit.subs({K1: k1, K3: v, f: sc.f, h: sc.h, s: sv})) for v in k3_line]
+    )
+    for ax, (title, z, cmap) in zip(axes, panels, strict=True):
+        mesh = ax.pcolormesh(k2s, k3s, z, shading="nearest", cmap=cmap)
+        fig.colorbar(mesh, ax=ax)
+        ax.plot(k2_line, k3_line, "w--", lw=1.2, label="critical damping")
+        ax.plot(sc.K2, sc.K3, "r*", ms=12, label="paper's gains")
+        ax.set(xscale="log", yscale="log", xlabel="K2", title=title)
+    axes[0].set_ylabel("K3")
+    axes[0].legend(loc="lower right", fontsize=8)
+    fig.suptitle(f"Slice at K1 = {k1:g}, s = {sv:g} (first initial pose)")
+    return fig
+
+
+def plot_pole_paths(result: SweepResult) -> Figure:
+    """Poles of the linearised Eqs. (11) + (14) as K2 varies: python-control's root locus.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep (its scenario gives K1, K3, f, h, s).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The pole paths over K2, with the grid's K2 values and the paper's marked.
+    """
+    import control as ct
+
+    from . import linearization
+
+    sc = result.scenario
+    sys0 = linearization.k2_root_locus_system(sc.K1, sc.K3, sc.f, sc.h, sc.s)
+    k2s = np.geomspace(result.grid.axes["K2"][0] / 10, result.grid.axes["K2"][-1] * 10, 400)
+    loci = ct.root_locus_map(sys0, k2s).loci
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    for j in range(loci.shape[1]):
+        ax.plot(loci[:, j].real, loci[:, j].imag, color="C0", lw=1.2)
+    grid_loci = ct.root_locus_map(sys0, result.grid.axes["K2"]).loci
+    ax.plot(
+        grid_loci.real.ravel(),
+        grid_loci.imag.ravel(),
+        "o",
+        ms=3,
+        color="C1",
+        label="grid K2 values",
+    )
+    paper = ct.root_locus_map(sys0, [sc.K2]).loci
+    ax.plot(paper.real.ravel(), paper.imag.ravel(), "r*", ms=12, label=f"K2 = {sc.K2:g} (paper)")
+    ax.axvline(0, color="0.5", lw=0.6)
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set(
+        xlabel="Re",
+        ylabel="Im",
+        title=f"Pole paths as K2 varies (K1 = {sc.K1:g}, K3 = {sc.K3:g}, s = {sc.s:g})",
+    )
+    ax.legend()
+    return fig
+
+
+def plot_linear_vs_nonlinear(result: SweepResult) -> Figure:
+    """Overshoot of y, linearised against nonlinear Eqs. (11) + (14), per grid point.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A scatter; points where the two disagree on whether y overshoots are red.
+    """
+    r = result.rows
+    lin = np.nan_to_num(r["linear_overshoot_c3"], nan=0.0)
+    nl = np.nan_to_num(r["overshoot_y"], nan=0.0)
+    fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    ok = ~r["disagree"]
+    ax.scatter(lin[ok], nl[ok], s=6, alpha=0.5, label="agree")
+    ax.scatter(lin[~ok], nl[~ok], s=10, color="C3", label=f"disagree ({int((~ok).sum())})")
+    top = max(1e-3, float(max(lin.max(), nl.max())))
+    ax.plot([0, top], [0, top], color="0.4", lw=0.8)
+    ax.set(
+        xlabel="linear overshoot of y",
+        ylabel="nonlinear overshoot of y",
+        title="Linear against nonlinear overshoot",
+    )
+    ax.legend()
+    return fig

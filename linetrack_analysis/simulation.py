@@ -37,7 +37,9 @@ __all__ = [
     "DOMAIN_MARGIN",
     "STATUSES",
     "SimulationResult",
+    "coefficients_of_pose",
     "initial_coefficients",
+    "reference_image_trajectories",
     "simulate",
     "state_for_coefficients",
     "write_csv",
@@ -56,6 +58,27 @@ def _coefficients_of_pose():
     return sp.lambdify((y, theta, f, h), [k1, k3], "math")
 
 
+def coefficients_of_pose(
+    y_rel: float, theta_rel: float, f_: float, h_: float
+) -> tuple[float, float]:
+    """The image coefficients ``(c1, c3)`` of a pose relative to the line (Eqs. 3, 5).
+
+    Parameters
+    ----------
+    y_rel, theta_rel : float
+        Signed distance from the line and heading relative to it.
+    f_, h_ : float
+        Focal length and camera height.
+
+    Returns
+    -------
+    tuple of float
+        ``(c1, c3)`` from the derived projection.
+    """
+    k1, k3 = _coefficients_of_pose()(y_rel, theta_rel, f_, h_)
+    return float(k1), float(k3)
+
+
 def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
     """The image coefficients ``(c1, c3)`` of the scenario's initial pose (Eqs. 3, 5).
 
@@ -70,8 +93,7 @@ def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
         ``(c1, c3)`` of the projection at the pose relative to the line.
     """
     rel_theta, rel_y = scenario.relative_pose
-    k1, k3 = _coefficients_of_pose()(rel_y, rel_theta, scenario.f, scenario.h)
-    return float(k1), float(k3)
+    return coefficients_of_pose(rel_y, rel_theta, scenario.f, scenario.h)
 
 
 def state_for_coefficients(
@@ -143,6 +165,42 @@ def _integrate(
         out.append(part[:, 1:])
         i += grid.size - 1
     return np.hstack(out), "ok", ""
+
+
+def reference_image_trajectories(
+    params: np.ndarray, c0: np.ndarray, t: np.ndarray, rtol: float = 1e-12, atol: float = 1e-14
+) -> tuple[np.ndarray, list[str]]:
+    """Tight-tolerance CVODES trajectories of the image loop, Eqs. (11) + (14), one loop at a time.
+
+    The reference against which fast paths (:mod:`.batch`) are validated.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    c0 : numpy.ndarray
+        ``(N, 2)``: initial ``(c1, c3)``.
+    t : numpy.ndarray
+        Output times, starting at 0.
+    rtol, atol : float
+        CVODES tolerances.
+
+    Returns
+    -------
+    tuple
+        ``(trajectories (N, len(t), 2), statuses)``; a failed loop is NaN
+        from the failure on and its status says why.
+    """
+    out = np.full((params.shape[0], t.size, 2), np.nan)
+    statuses = []
+    fn = casadi_model.image_closed_loop()
+    for i in range(params.shape[0]):
+        traj, status, message = _integrate(
+            fn, np.asarray(c0[i], dtype=float), [params[i]], t, rtol, atol
+        )
+        out[i, : traj.shape[1], :] = traj.T
+        statuses.append(status if not message else f"{status}: {message}")
+    return out, statuses
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,130 @@
+"""The batch simulator: the method's order, the reference, stiff corners, metrics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from linetrack_analysis import batch, simulation
+from linetrack_analysis.scenario import paper_scenario
+
+
+def _fixed_step_error(n_steps: int, weights: str) -> float:
+    """RODAS4 with fixed steps on a van der Pol oscillator, against a tight reference."""
+    from scipy.integrate import solve_ivp
+
+    tab = batch.rodas4_tableau()
+    g, a, c, m = float(tab["gamma"]), tab["a"], tab["c"], tab[weights]
+
+    def f(y):
+        return np.array([y[1], -y[0] + 0.5 * (1 - y[0] ** 2) * y[1]])
+
+    def jac(y):
+        return np.array([[0.0, 1.0], [-1 - y[0] * y[1], 0.5 * (1 - y[0] ** 2)]])
+
+    y = np.array([2.0, 0.0])
+    hstep = 2.0 / n_steps
+    for _ in range(n_steps):
+        E = np.eye(2) / (hstep * g) - jac(y)
+        U = []
+        for i in range(6):
+            yi = y + sum(a[i, j] * U[j] for j in range(i))
+            r = f(yi) + sum(c[i, j] * U[j] for j in range(i)) / hstep
+            U.append(np.linalg.solve(E, r))
+        y = y + sum(m[i] * U[i] for i in range(6))
+    ref = solve_ivp(
+        lambda _t, z: f(z), (0, 2), [2.0, 0.0], method="DOP853", rtol=1e-13, atol=1e-13
+    ).y[:, -1]
+    return float(np.abs(y - ref).max())
+
+
+def test_rodas4_has_order_4_and_its_embedded_method_order_3():
+    e1, e2 = _fixed_step_error(20, "m"), _fixed_step_error(40, "m")
+    assert 2**3.5 < e1 / e2 < 2**4.7
+    h1, h2 = _fixed_step_error(20, "m_hat"), _fixed_step_error(40, "m_hat")
+    assert 2**2.5 < h1 / h2 < 2**3.7
+
+
+def test_rodas4_is_l_stable():
+    tab = batch.rodas4_tableau()
+    g, a, c, m = float(tab["gamma"]), tab["a"], tab["c"], tab["m"]
+    for lam in (-1e4, -1e8):
+        # one step of size 1 on y' = lam y from y = 1: R(lam) -> 0
+        U = []
+        E = 1 / g - lam
+        for i in range(6):
+            yi = 1 + sum(a[i, j] * U[j] for j in range(i))
+            U.append((lam * yi + sum(c[i, j] * U[j] for j in range(i))) / E)
+        R = 1 + sum(m[i] * U[i] for i in range(6))
+        assert abs(R) < 1e-3
+
+
+@pytest.fixture(scope="module")
+def loops():
+    sc = paper_scenario()
+    c0 = np.array(simulation.initial_coefficients(sc))
+    rng = np.random.default_rng(7)
+    n = 12
+    g = np.exp(rng.uniform(np.log([0.025, 0.3, 1, 0.25]), np.log([0.4, 30, 100, 1.0]), size=(n, 4)))
+    corners = np.array(
+        [[0.025, 30, 1, 0.25], [0.025, 0.3, 100, 1.0], [0.1, 3, 10, 0.5]]
+    )  # stiffest, least damped, paper
+    g = np.vstack([corners, g])
+    params = np.column_stack([g[:, 0], g[:, 1], g[:, 2], np.ones(len(g)), np.ones(len(g)), g[:, 3]])
+    return params, np.tile(c0, (len(g), 1))
+
+
+def test_batch_matches_the_tight_reference_including_stiff_corner(loops):
+    params, c0 = loops
+    t = np.linspace(0, 20, 201)
+    fast = batch.simulate_batch(params, c0, 20.0, t_out=t, rtol=1e-8, atol=1e-9)
+    ref, statuses = simulation.reference_image_trajectories(params, c0, t)
+    assert all(s == "ok" for s in statuses)
+    assert np.all(fast.column("status") == 0)
+    err = np.abs(fast.trajectories - ref).max(axis=(1, 2))
+    assert err.max() < 1e-6, err
+
+
+def test_stiff_loop_is_cheap_and_a_fixed_step_method_would_fail():
+    """K2/K1 = 1200: the fast pole is about -1200; RODAS4 takes few steps, explicit Euler at dt = 0.01 diverges."""
+    p = np.array([[0.025, 30.0, 1.0, 1.0, 1.0, 0.25]])
+    c0 = np.array([[0.5, 0.5]])
+    res = batch.simulate_batch(p, c0, 20.0)
+    assert res.column("status")[0] == 0 and res.column("nsteps")[0] < 2000
+    lam_fast = -p[0, 1] / p[0, 0]
+    assert abs(1 + 0.01 * lam_fast) > 1  # explicit Euler's amplification factor
+
+
+def test_metrics_agree_with_the_cvodes_simulation():
+    sc = paper_scenario()
+    run = simulation.simulate(sc)
+    summary = run.summary()
+    p = np.array([[sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s]])
+    c0 = np.array([simulation.initial_coefficients(sc)])
+    res = batch.simulate_batch(p, c0, sc.horizon, settle_fraction=sc.settle_fraction)
+    # settling refined between steps: within one output sample of the 0.01 s record
+    assert abs(res.column("settling_time")[0] - summary["settling_time"]) <= sc.dt + 1e-9
+    assert math.isclose(res.column("peak_y")[0], summary["peak"]["y"], rel_tol=1e-4)
+    assert math.isclose(
+        res.column("cross_c1")[0] / abs(c0[0, 0]), summary["overshoot"]["c1"], rel_tol=1e-3
+    )
+    assert math.isclose(res.column("peak_omega")[0], summary["peak"]["omega"], rel_tol=1e-3)
+    assert res.column("cross_y")[0] == 0.0
+
+
+def test_bad_inputs():
+    with pytest.raises(ValueError, match=r"\(N, 6\)"):
+        batch.simulate_batch(np.zeros((2, 5)), np.zeros((2, 2)), 1.0)
+    with pytest.raises(ValueError, match="horizon"):
+        batch.simulate_batch(np.ones((1, 6)), np.zeros((1, 2)), 0.0)
+    with pytest.raises(ValueError, match="t_out"):
+        batch.simulate_batch(np.ones((1, 6)), np.zeros((1, 2)), 1.0, t_out=np.array([0.5, 0.2]))
+
+
+def test_results_are_deterministic(loops):
+    params, c0 = loops
+    a = batch.simulate_batch(params, c0, 20.0)
+    b = batch.simulate_batch(params, c0, 20.0, threads=1)
+    assert np.array_equal(a.metrics, b.metrics)
