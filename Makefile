@@ -27,10 +27,10 @@ format: setup
 	$(VENV)/bin/ruff format linetrack_analysis tests benchmarks
 	$(VENV)/bin/ruff check --fix linetrack_analysis tests benchmarks
 
-test: setup lint
+test: setup setup-debian lint
 	$(PY) -m pytest
 
-report: setup
+report: setup setup-debian
 	$(PY) -m linetrack_analysis.cli report --out reports
 
 lab: setup

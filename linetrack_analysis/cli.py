@@ -17,9 +17,10 @@ Subcommands
     Sweep (K1, K2, K3, s), linear and nonlinear; write ``sweep.csv``,
     ``sweep_summary.json`` and the plots into ``DIR`` (default
     ``reports/sweep``). Ctrl-C leaves no half-written file.
-``linetrack report [--out DIR]``
-    Write the verification, the linearisation and the simulation of the
-    paper's scenario into ``DIR`` (default ``reports``).
+``linetrack report [--out DIR] [--skip-notebooks]``
+    Write the verification, the linearisation, the simulation and the sweep
+    of the paper's scenario into ``DIR`` (default ``reports``), execute the
+    notebooks and build their PDFs and ``linetrack-report.pdf``.
 
 This module computes no equation itself; it presents the verdicts of
 :mod:`.verification`. Bad input exits with status 2 and a message that names the key and the
@@ -244,19 +245,42 @@ def _print_sweep(summary: dict) -> None:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from . import sweep
     from .files import atomic_write
     from .linearization import linearize
     from .report import write_verification
     from .scenario import paper_scenario
     from .simulation import simulate
+    from .verification import verify
 
     out = _out_dir(args.out)
-    paths = write_verification(out)
+    ver = verify()
+    paths = write_verification(out, ver)
     scenario = paper_scenario()
+    lin = linearize(scenario)
     lin_path = out / "linearization.json"
-    atomic_write(lin_path, json.dumps(linearize(scenario).to_json(), indent=2) + "\n")
+    atomic_write(lin_path, json.dumps(lin.to_json(), indent=2) + "\n")
     paths.append(lin_path)
     paths += _write_simulation(simulate(scenario), out / "simulation")
+    print("report: sweeping the default grid", file=sys.stderr, flush=True)
+    result = sweep.run_sweep(sweep.default_grid(), scenario)
+    paths += _write_sweep(result, out / "sweep")
+    if not args.skip_notebooks:
+        from .publish import NotebookFailed, build_reports
+
+        facts = {
+            "verification": ver.to_json(),
+            "linearization": lin.to_json(),
+            "sweep": result.summary(),
+        }
+        try:
+            paths += build_reports(out, facts)
+        except (NotebookFailed, RuntimeError) as exc:
+            print(
+                f"linetrack: report failed; the previous PDFs are left in place.\n{exc}",
+                file=sys.stderr,
+            )
+            return 1
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -297,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(run=_cmd_sweep)
     report = sub.add_parser("report", help="write the reports")
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
+    report.add_argument("--skip-notebooks", action="store_true", help="no notebooks and no PDFs")
     report.set_defaults(run=_cmd_report)
     return parser
 

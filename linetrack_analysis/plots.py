@@ -24,6 +24,7 @@ __all__ = [
     "plot_lyapunov_and_input",
     "plot_path",
     "plot_pole_paths",
+    "plot_sign_map",
     "plot_sweep_heatmaps",
     "save_figure",
 ]
@@ -277,4 +278,61 @@ def plot_linear_vs_nonlinear(result: SweepResult) -> Figure:
         title="Linear against nonlinear overshoot",
     )
     ax.legend()
+    return fig
+
+
+def plot_sign_map(extent: float = 3.0, n: int = 301) -> Figure:
+    """Where Kurashiki's Eq. (7) agrees with Eq. (5) over the (c1, c3) plane.
+
+    Colours the sign of y from Eq. (7) against the sign of the true y from
+    Eqs. (3)-(5); the paper's Fig. 2 case (c1 > 0, c3 < 0) is marked.
+
+    Parameters
+    ----------
+    extent : float
+        Half-width of the square shown.
+    n : int
+        Samples per axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: the two signs, and where they agree.
+    """
+    import sympy as sp
+
+    from . import geometry, paper
+    from .symbols import c1, c3, f, h, u3, v3
+
+    nu, nv = geometry.nearest_point()
+    eq7 = paper.printed("7").printed.rhs.subs({u3: nu, v3: nv, f: 1, h: 1})
+    truth = geometry.lateral_offset_from_image().subs({f: 1, h: 1})
+    f7 = sp.lambdify((c1, c3), eq7, "numpy")
+    ft = sp.lambdify((c1, c3), truth, "numpy")
+    k1, k3 = np.meshgrid(np.linspace(-extent, extent, n), np.linspace(-extent, extent, n))
+    s7, st = np.sign(f7(k1, k3)), np.sign(ft(k1, k3))
+    fig = Figure(figsize=(10, 3.6), layout="constrained")
+    axes = fig.subplots(1, 3, sharey=True)
+    for ax, z, title in zip(
+        axes,
+        (st, s7, (s7 == st).astype(float)),
+        ("sign of y, Eqs. (3)-(5)", "sign of y, Eq. (7)", "Eq. (7) right (1) or wrong (0)"),
+        strict=True,
+    ):
+        mesh = ax.pcolormesh(
+            k1,
+            k3,
+            z,
+            shading="auto",
+            cmap="coolwarm" if "sign" in title else "RdYlGn",
+            vmin=-1 if "sign" in title else 0,
+            vmax=1,
+        )
+        ax.set(xlabel="c1", title=title)
+        ax.plot(2, -1, "k*", ms=10)
+        ax.annotate(
+            "Fig. 2 case", (2, -1), textcoords="offset points", xytext=(-30, -18), fontsize=8
+        )
+        fig.colorbar(mesh, ax=ax)
+    axes[0].set_ylabel("c3")
     return fig

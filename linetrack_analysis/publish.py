@@ -1,0 +1,348 @@
+"""Executed notebooks and PDF reports (presentation layer; it implements no equation).
+
+:func:`execute_notebook` runs a notebook with nbclient (``record_timing=False``,
+the project's kernel by name, ``LINETRACK_HEADLESS=1`` so that interactive
+widgets fall back to static figures) and strips what varies between runs, so
+that two runs give identical files. :func:`build_reports` executes every
+notebook of ``notebooks/``, writes the executed notebooks back (they are
+committed with their outputs), exports a PDF of each with
+``jupyter nbconvert --to pdf``'s exporter (XeLaTeX) and one combined report,
+``linetrack-report.pdf``, that opens with a one-page summary. Everything is
+built in a temporary folder and moved into place only when all of it
+succeeded: a failed run leaves the previous report as it was.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import re
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import nbformat
+
+from .environment import ROOT, load_environment
+
+__all__ = [
+    "NOTEBOOK_DIR",
+    "NotebookFailed",
+    "build_reports",
+    "combined_notebook",
+    "comparable_outputs",
+    "execute_notebook",
+    "export_pdf",
+    "notebook_paths",
+    "summary_notebook",
+]
+
+NOTEBOOK_DIR = ROOT / "notebooks"
+REPORT_DATE = "2026-12-14"
+AUTHORS = [{"name": "linetrack-analysis developers"}]
+_ADDRESS = re.compile(r" at 0x[0-9a-f]+")
+
+
+class NotebookFailed(RuntimeError):
+    """A notebook raised while executing; the message names the notebook and the cell."""
+
+
+def notebook_paths(folder: Path = NOTEBOOK_DIR) -> list[Path]:
+    """The chapter notebooks in reading order (``NN-*.ipynb``; no equation).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        Where they are.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Sorted by name.
+    """
+    return sorted(p for p in folder.glob("[0-9][0-9]-*.ipynb"))
+
+
+def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    nb = copy.deepcopy(nb)
+    for cell in nb.cells:
+        cell.metadata.pop("execution", None)
+        if cell.cell_type == "code":
+            for out in cell.get("outputs", []):
+                out.get("metadata", {}).pop("execution", None)
+    nb.metadata.pop("widgets", None)
+    return nb
+
+
+def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode:
+    """Execute a notebook reproducibly and return it (no equation).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The notebook; it runs with ``notebooks/`` as working folder.
+    timeout : int
+        Seconds per cell.
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        The executed notebook, normalised (no timings, no widget state).
+
+    Raises
+    ------
+    NotebookFailed
+        With the notebook's name and the failing cell's source and error.
+    """
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    env = load_environment()
+    nb = nbformat.read(path, as_version=4)
+    client = NotebookClient(
+        nb,
+        timeout=timeout,
+        kernel_name=env.kernel,
+        record_timing=False,
+        store_widget_state=False,
+        resources={"metadata": {"path": str(path.parent)}},
+    )
+    try:
+        client.execute(
+            env={
+                **os.environ,
+                "LINETRACK_HEADLESS": "1",
+                "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+            }
+        )
+    except CellExecutionError as exc:
+        raise NotebookFailed(
+            f"{path.name}: a cell raised {exc.ename}: {exc.evalue}\n{exc}"
+        ) from None
+    return _normalise(nb)
+
+
+def comparable_outputs(nb: nbformat.NotebookNode) -> list[tuple[int, str]]:
+    """What must not change between a stored and a fresh run: text outputs per cell (no equation).
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        An executed notebook.
+
+    Returns
+    -------
+    list of tuple
+        ``(cell index, text)`` for every stream and ``text/plain`` /
+        ``text/markdown`` / ``text/latex`` output, memory addresses removed.
+        Images are left out (their bytes depend on the renderer's version).
+    """
+    out = []
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        for o in cell.get("outputs", []):
+            if o.output_type == "stream":
+                out.append((i, _ADDRESS.sub("", o.text)))
+            elif o.output_type in ("execute_result", "display_data"):
+                for mime in ("text/markdown", "text/latex", "text/plain"):
+                    if mime in o.data:
+                        out.append((i, _ADDRESS.sub("", o.data[mime])))
+                        break
+            elif o.output_type == "error":
+                out.append((i, f"ERROR {o.ename}: {o.evalue}"))
+    return out
+
+
+def _set_metadata(nb: nbformat.NotebookNode, title: str) -> None:
+    nb.metadata["title"] = title
+    nb.metadata["authors"] = AUTHORS
+    nb.metadata["date"] = REPORT_DATE
+
+
+def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
+    """Write a notebook as PDF with nbconvert's XeLaTeX exporter (no equation).
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        An executed notebook with ``title``, ``authors`` and ``date`` metadata.
+    path : pathlib.Path
+        The PDF file.
+
+    Raises
+    ------
+    RuntimeError
+        When XeLaTeX or pandoc is missing or fails, with the exact install command.
+    """
+    from nbconvert import PDFExporter
+    from nbconvert.exporters.pdf import LatexFailed
+    from nbconvert.utils.pandoc import PandocMissing
+
+    exporter = PDFExporter()
+    exporter.exclude_input_prompt = True
+    exporter.exclude_output_prompt = True
+    try:
+        body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": path.stem}})
+    except LatexFailed as exc:
+        raise RuntimeError(f"XeLaTeX failed on {path.name}:\n{exc.output[-3000:]}") from None
+    except (OSError, PandocMissing) as exc:
+        pkgs = " ".join(load_environment().debian_packages)
+        raise RuntimeError(
+            f"cannot build {path.name} ({exc}); install: apt-get install {pkgs}"
+        ) from None
+    path.write_bytes(body)
+
+
+def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
+    """The one-page summary that opens the combined report (no equation).
+
+    Parameters
+    ----------
+    facts : dict
+        ``verification`` (``linetrack check --json``), ``linearization``
+        (``linetrack linearize --json``) and ``sweep`` (the sweep summary).
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        Markdown cells only.
+    """
+    ver, lin, sw = facts["verification"], facts["linearization"], facts["sweep"]
+    rows = ["| Eq. | verdict | note |", "|---|---|---|"]
+    for e in ver["equations"]:
+        rows.append(f"| ({e['id']}) | **{e['verdict']}** | {e['note'].replace('|', '/')} |")
+    k = ver["findings"]["kurashiki"]
+    eq7 = next(e for e in ver["equations"] if e["id"] == "7")
+    ce = eq7["counterexample"]
+    poles = ", ".join(
+        f"{re_:.4g}" + (f"{im:+.4g}i" if im else "") for re_, im in lin["eigenvalues"]
+    )
+
+    def gains(rec: dict[str, Any] | None) -> str:
+        if rec is None:
+            return "none meets the criterion"
+        ts = rec["settling_time"]
+        return (
+            f"K1 = {rec['K1']:.3g}, K2 = {rec['K2']:.3g}, K3 = {rec['K3']:.3g}, s = {rec['s']:.3g}: "
+            f"settling {'n/a' if ts is None else f'{ts:.2f} s'}, peak omega {rec['peak_omega']:.3g} rad/s, "
+            f"zeta {rec['zeta']:.3g}"
+        )
+
+    text = [
+        "# Summary",
+        "",
+        "Every equation of the paper, as printed, against the form derived with sympy from the camera geometry and the unicycle model:",
+        "",
+        *rows,
+        "",
+        "**Kurashiki's Eq. (7).** It agrees with Eq. (5) only where "
+        f"`{k['eq7_agrees_when']}`. The correct sign factor is `{k['correct_sign_factor']}`. "
+        f"Counterexample, the paper's Fig. 2 case: c1 = {ce['c1']}, c3 = {ce['c3']}, f = h = 1. There "
+        f"Eq. (7) gives y = {ce['y_printed']:.4f}, but the robot is at y = {ce['y_derived']:.4f}.",
+        "",
+        f"**Linearised poles at the paper's gains.** {poles} (omega_n = {lin['omega_n']:.4g} rad/s, "
+        f"zeta = {lin['zeta']:.4g}, {lin['damping']}).",
+        "",
+        f"**Gain sweep** ({sw['closed_loops']} closed loops; criterion: {sw['criterion']}):",
+        "",
+        f"- best: {gains(sw['best'])}",
+        f"- best at the paper's speed: {gains(sw['best_at_scenario_speed'])}",
+        f"- paper: {gains(sw['paper'])}",
+    ]
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
+    return nb
+
+
+def combined_notebook(
+    summary: nbformat.NotebookNode, chapters: list[nbformat.NotebookNode]
+) -> nbformat.NotebookNode:
+    """The summary followed by every chapter, with unique cell ids (no equation).
+
+    Parameters
+    ----------
+    summary : nbformat.NotebookNode
+        From :func:`summary_notebook`.
+    chapters : list of nbformat.NotebookNode
+        Executed chapters.
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        One notebook for one PDF.
+    """
+    nb = copy.deepcopy(summary)
+    for k, chapter in enumerate(chapters):
+        for j, cell in enumerate(copy.deepcopy(chapter).cells):
+            cell["id"] = f"c{k:02d}-{j:03d}"
+            nb.cells.append(cell)
+    for j, cell in enumerate(nb.cells[: len(summary.cells)]):
+        cell["id"] = f"s-{j:03d}"
+    if chapters:
+        nb.metadata.update(copy.deepcopy(chapters[0].metadata))
+    _set_metadata(nb, "Image-based line tracking: a re-derivation and analysis")
+    return nb
+
+
+def build_reports(
+    out_dir: Path,
+    facts: dict[str, Any],
+    *,
+    notebooks: list[Path] | None = None,
+    write_back: bool = True,
+    log: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr, flush=True),
+) -> list[Path]:
+    """Execute the notebooks and build one PDF per notebook plus the combined report (no equation).
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        Where the PDFs go (``reports/``).
+    facts : dict
+        For :func:`summary_notebook`.
+    notebooks : list of pathlib.Path, optional
+        Defaults to :func:`notebook_paths`.
+    write_back : bool
+        Write the executed notebooks back in place (committed outputs).
+    log : callable
+        Progress messages.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Raises
+    ------
+    NotebookFailed
+        When a notebook raises; nothing is replaced then.
+    """
+    paths = notebooks if notebooks is not None else notebook_paths()
+    executed = []
+    with tempfile.TemporaryDirectory(prefix="linetrack-report-") as tmp:
+        stage = Path(tmp)
+        for i, path in enumerate(paths, 1):
+            log(f"[{i}/{len(paths)}] executing {path.name}")
+            nb = execute_notebook(path)
+            executed.append((path, nb))
+            log(f"[{i}/{len(paths)}] PDF of {path.name}")
+            export_pdf(nb, stage / f"{path.stem}.pdf")
+        log("combined report")
+        combined = combined_notebook(summary_notebook(facts), [nb for _, nb in executed])
+        export_pdf(combined, stage / "linetrack-report.pdf")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        written = []
+        for pdf in sorted(stage.glob("*.pdf")):
+            shutil.move(str(pdf), out_dir / pdf.name)
+            written.append(out_dir / pdf.name)
+    if write_back:
+        for path, nb in executed:
+            text = nbformat.writes(nb)
+            if path.read_text(encoding="utf-8") != text:
+                path.write_text(text, encoding="utf-8")
+            written.append(path)
+    return written
