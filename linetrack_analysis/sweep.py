@@ -410,7 +410,9 @@ def _linear_metrics(
     }
 
 
-def _nonlinear_metrics(res: batch.BatchResult, c0: np.ndarray) -> dict[str, np.ndarray]:
+def _nonlinear_metrics(
+    res: batch.BatchResult, c0: np.ndarray, scenario: Scenario
+) -> dict[str, np.ndarray]:
     col = res.column
     status = col("status").astype(int)
     settle = col("settling_time")
@@ -419,6 +421,8 @@ def _nonlinear_metrics(res: batch.BatchResult, c0: np.ndarray) -> dict[str, np.n
         os_c3 = np.where(c0[:, 1] != 0, col("cross_c3") / np.abs(c0[:, 1]), np.nan)
         theta0 = np.arctan(np.abs(c0[:, 0]))
         os_theta = np.where(theta0 != 0, np.arctan(col("cross_c1")) / theta0, np.nan)
+        y0 = -c0[:, 1] * scenario.h / (scenario.f * np.sqrt(1 + c0[:, 0] ** 2))
+        os_y = np.where(y0 != 0, col("cross_y") / np.abs(y0), np.nan)
     return {
         "status": np.array([batch.STATUS[s] for s in status]),
         "converged": (status == 0) & (settle >= 0),
@@ -427,7 +431,7 @@ def _nonlinear_metrics(res: batch.BatchResult, c0: np.ndarray) -> dict[str, np.n
         "overshoot_c3": os_c3,
         "overshoot_theta": os_theta,
         "peak_omega": col("peak_omega"),
-        "_cross_y": col("cross_y"),
+        "overshoot_y": os_y,
     }
 
 
@@ -533,10 +537,7 @@ def run_sweep(
             settle_fraction=scenario.settle_fraction,
         )
         t_nl_s += time.perf_counter() - t0
-        nl = _nonlinear_metrics(res, c0[sl])
-        y0 = -c0[sl, 1] * scenario.h / (scenario.f * np.sqrt(1 + c0[sl, 0] ** 2))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            nl["overshoot_y"] = np.where(y0 != 0, nl.pop("_cross_y") / np.abs(y0), np.nan)
+        nl = _nonlinear_metrics(res, c0[sl], scenario)
         for key, val in {**lin, **nl}.items():
             cols.setdefault(key, []).append(val)
         if progress:
@@ -615,47 +616,29 @@ def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> dict[str, Any] 
 
 
 def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]]) -> dict[str, Any]:
-    one = Grid(
-        axes={
-            "K1": np.array([scenario.K1]),
-            "K2": np.array([scenario.K2]),
-            "K3": np.array([scenario.K3]),
-            "s": np.array([scenario.s]),
-        },
-        poses=grid.poses,
-        omega_max=grid.omega_max,
-        overshoot_tol=grid.overshoot_tol,
-        rtol=grid.rtol,
-        atol=grid.atol,
-        validate=0,
-    )
-    n_ic = len(c0s)
-    params = np.tile(
-        [scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s], (n_ic, 1)
-    )
+    """The sweep's figures at the scenario's own gains and speed."""
     c0 = np.array(c0s)
+    params = np.tile(
+        [scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s], (len(c0), 1)
+    )
     t_lin = np.linspace(0.0, scenario.horizon, 2001)
-    lin = _linear_metrics(params, c0, t_lin, scenario.settle_fraction)
     res = batch.simulate_batch(
         params,
         c0,
         scenario.horizon,
-        rtol=one.rtol,
-        atol=one.atol,
+        rtol=grid.rtol,
+        atol=grid.atol,
         settle_fraction=scenario.settle_fraction,
     )
-    nl = _nonlinear_metrics(res, c0)
-    y0 = -c0[:, 1] * scenario.h / (scenario.f * np.sqrt(1 + c0[:, 0] ** 2))
-    nl["overshoot_y"] = nl.pop("_cross_y") / np.abs(y0)
     rows = {
-        **lin,
-        **nl,
+        **_linear_metrics(params, c0, t_lin, scenario.settle_fraction),
+        **_nonlinear_metrics(res, c0, scenario),
         "K1": params[:, 0],
         "K2": params[:, 1],
         "K3": params[:, 2],
         "s": params[:, 5],
     }
-    return _point_record(rows, np.ones(n_ic, dtype=bool))
+    return _point_record(rows, np.ones(len(c0), dtype=bool))
 
 
 def check_linear_against_control(result: SweepResult, sample: int = 20, seed: int = 0) -> float:
