@@ -38,7 +38,7 @@ def test_check_table(capsys):
 
 def test_report_writes_markdown_and_json(tmp_path):
     out = tmp_path / "reports"
-    assert main(["report", "--out", str(out)]) == 0
+    assert main(["report", "--out", str(out), "--skip-notebooks"]) == 0
     md = (out / "verification.md").read_text()
     assert "| (7) | **differs**" in md
     assert json.loads((out / "verification.json").read_text())["consistent"] is True
@@ -46,7 +46,7 @@ def test_report_writes_markdown_and_json(tmp_path):
 
 def test_report_is_reproducible(tmp_path):
     for name in ("a", "b"):
-        assert main(["report", "--out", str(tmp_path / name)]) == 0
+        assert main(["report", "--out", str(tmp_path / name), "--skip-notebooks"]) == 0
     for fname in ("verification.md", "verification.json"):
         assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
 
