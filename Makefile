@@ -3,6 +3,8 @@ SYSPYTHON ?= python3
 VENV      := .venv
 PY        := $(VENV)/bin/python
 SETUP     := $(SYSPYTHON) linetrack_analysis/environment.py
+# matplotlib caches font paths; a cache per venv never points into another (deleted) venv.
+export MPLCONFIGDIR := $(abspath $(VENV))/matplotlib
 
 .PHONY: help setup setup-debian test lint format report lab lock bench clean
 

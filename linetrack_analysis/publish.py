@@ -116,6 +116,8 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
                 **os.environ,
                 "LINETRACK_HEADLESS": "1",
                 "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+                # matplotlib caches font files by path: one cache per venv stays valid
+                "MPLCONFIGDIR": str(env.venv / "matplotlib"),
             }
         )
     except CellExecutionError as exc:
