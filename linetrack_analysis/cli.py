@@ -17,6 +17,10 @@ Subcommands
     Sweep (K1, K2, K3, s), linear and nonlinear; write ``sweep.csv``,
     ``sweep_summary.json`` and the plots into ``DIR`` (default
     ``reports/sweep``). Ctrl-C leaves no half-written file.
+``linetrack robustness [--scenario FILE] [--config FILE] [--out DIR] [--json]``
+    Test the paper's robustness claim effect by effect; write
+    ``robustness.json`` and the figures into ``DIR`` (default
+    ``reports/robustness``) and print the table of margins.
 ``linetrack report [--out DIR] [--skip-notebooks]``
     Write the verification, the linearisation, the simulation and the sweep
     of the paper's scenario into ``DIR`` (default ``reports``), execute the
@@ -244,6 +248,64 @@ def _print_sweep(summary: dict) -> None:
     )
 
 
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from . import robustness
+
+    scenario = _scenario(args.scenario)
+    data = {}
+    if args.config:
+        try:
+            data = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InputError(f"--config = {args.config!r}: cannot read ({exc.strerror})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise InputError(f"--config = {args.config!r}: not valid TOML ({exc})") from None
+    try:
+        cfg = robustness.config_from_dict(data)
+    except robustness.RobustnessError as exc:
+        raise InputError(f"robustness config: {exc}") from None
+    out = _out_dir(args.out)
+    results = robustness.run_all(scenario, cfg)
+    paths = _write_robustness(results, scenario, out)
+    if args.json:
+        print(json.dumps(robustness.public(results), indent=2, default=_json_default))
+    else:
+        for row in results["table"]:
+            print(f"{row['effect']:<38} {row['margin']}")
+        for path in paths:
+            print(f"wrote {path}")
+    return 0
+
+
+def _json_default(value):
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and value != value:
+        return None
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def _write_robustness(results, scenario, out: Path) -> list[Path]:
+    from . import plots, robustness
+    from .files import atomic_write
+
+    figures = plots.plot_robustness(results, scenario)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "robustness.json"
+    atomic_write(
+        path, json.dumps(robustness.public(results), indent=2, default=_json_default) + "\n"
+    )
+    paths = [path]
+    for name, fig in figures:
+        plots.save_figure(fig, out / name)
+        paths.append(out / name)
+    return paths
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from . import sweep
     from .files import atomic_write
@@ -319,6 +381,14 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", default="reports/sweep", help="output folder (default: reports/sweep)")
     sw.add_argument("--json", action="store_true", help="print the summary as JSON")
     sw.set_defaults(run=_cmd_sweep)
+    rob = sub.add_parser("robustness", help="test the robustness claim")
+    rob.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
+    rob.add_argument("--config", metavar="FILE", help="robustness settings TOML (see README)")
+    rob.add_argument(
+        "--out", default="reports/robustness", help="output folder (default: reports/robustness)"
+    )
+    rob.add_argument("--json", action="store_true", help="print the results as JSON")
+    rob.set_defaults(run=_cmd_robustness)
     report = sub.add_parser("report", help="write the reports")
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
     report.add_argument("--skip-notebooks", action="store_true", help="no notebooks and no PDFs")

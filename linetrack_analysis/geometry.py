@@ -55,9 +55,11 @@ __all__ = [
     "line_coefficients",
     "line_image",
     "line_through_points",
+    "mounted_line",
     "nearest_point",
     "normalised_line",
     "project_floor_point",
+    "project_floor_point_mounted",
     "two_point_observation",
 ]
 
@@ -386,3 +388,61 @@ def convention_table() -> list[ConventionResult]:
             )
         )
     return rows
+
+
+def project_floor_point_mounted(
+    px: sp.Expr, py: sp.Expr, d: sp.Expr, psi: sp.Expr, tau: sp.Expr
+) -> sp.Matrix:
+    r"""Image of the floor point :math:`(p_x, p_y, 0)` for a camera mounted with errors (Eqs. 1-5 generalised).
+
+    The camera sits a distance ``d`` ahead of the wheel axle along the heading,
+    is turned by a yaw error ``psi`` about the vertical and tilted by ``tau``
+    about its own v axis (the optical axis leans forward for ``tau > 0``).
+    With ``d = psi = tau = 0`` this is :func:`project_floor_point` with the
+    paper's convention.
+
+    Parameters
+    ----------
+    px, py : sympy.Expr
+        World coordinates of a floor point.
+    d, psi, tau : sympy.Expr
+        Offset [m], yaw error and tilt error [rad].
+
+    Returns
+    -------
+    sympy.Matrix
+        ``[u, v]``.
+    """
+    turn = theta + psi
+    fwd = sp.Matrix([sp.cos(turn), sp.sin(turn), 0])
+    right = sp.Matrix([sp.sin(turn), -sp.cos(turn), 0])
+    down = sp.Matrix([0, 0, -1])
+    e_x = sp.cos(tau) * fwd - sp.sin(tau) * down
+    e_z = sp.cos(tau) * down + sp.sin(tau) * fwd
+    centre = sp.Matrix([x + d * sp.cos(theta), y + d * sp.sin(theta), h])
+    rel = sp.Matrix([px, py, 0]) - centre
+    z_c = e_z.dot(rel)
+    return sp.Matrix([f * e_x.dot(rel) / z_c, f * right.dot(rel) / z_c])
+
+
+@cache
+def mounted_line(d: sp.Expr, psi: sp.Expr, tau: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
+    r"""``(c1, c3)`` of the floor line ``y = 0`` seen by a camera mounted with errors (Eqs. 2-5 generalised).
+
+    The line through the images of two of its points (Eq. 6), which does not
+    depend on ``x``; evaluated at ``x = 0``.
+
+    Parameters
+    ----------
+    d, psi, tau : sympy.Expr
+        Offset, yaw error and tilt error (symbols or numbers).
+
+    Returns
+    -------
+    tuple of sympy.Expr
+        ``(c1, c3)`` in terms of ``y, theta, f, h`` and the errors.
+    """
+    p1 = project_floor_point_mounted(sp.Integer(0), sp.Integer(0), d, psi, tau).subs(x, 0)
+    p2 = project_floor_point_mounted(sp.Integer(1), sp.Integer(0), d, psi, tau).subs(x, 0)
+    k = line_through_points(p1, p2)
+    return sp.cancel(k[0]), sp.cancel(k[1])

@@ -255,6 +255,9 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
         f"- best at the paper's speed: {gains(sw['best_at_scenario_speed'])}",
         f"- paper: {gains(sw['paper'])}",
     ]
+    if facts.get("robustness"):
+        text += ["", "**Robustness of the claim** (chapter 7):", ""]
+        text += [f"- {row['effect']}: {row['margin']}" for row in facts["robustness"]]
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
     return nb
