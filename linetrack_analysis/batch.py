@@ -13,11 +13,13 @@ The right-hand side, its Jacobian, the input :math:`\omega` (Eq. 14) and the
 offset :math:`y` (Eq. 4 with Eq. 3) are sympy's derivations turned into
 compiled functions by ``lambdify`` + ``numba.njit``: nothing is typed twice.
 
-Two modes:
+Two modes (each does only its own work):
 
 ``t_out`` given
-    steps land on the output times and the trajectories are returned,
-    shape ``(N, len(t_out), 2)``: for validation against a reference.
+    the trajectories at the output times, from the cubic Hermite
+    interpolant of each step, shape ``(N, len(t_out), 2)``: for validation
+    against a reference. Only ``status``, ``nsteps``, ``nreject`` and the
+    final state are recorded as metrics in this mode.
 metrics only
     steps are free; along the way each loop records its peaks, how far it
     crosses zero (c1, c3, y; theta follows from c1), the peak :math:`|\omega|`
@@ -259,36 +261,39 @@ def _kernel():
             # accepted
             nsteps += 1
             nfa, nfb = rhs_fn(na, nb, k1_, k2_, k3_, ff, hh_, ss)
-            lo1, hi1 = span(ya, fa, na, nfa, hcur)
-            lo3, hi3 = span(yb, fb, nb, nfb, hcur)
-            cross1 = max(cross1, -sgn1 * lo1, -sgn1 * hi1)
-            cross3 = max(cross3, -sgn3 * lo3, -sgn3 * hi3)
-            peak1 = max(peak1, -lo1, hi1)
-            peak3 = max(peak3, -lo3, hi3)
-            (yv,) = y_fn(na, nb, k1_, k2_, k3_, ff, hh_, ss)
-            peaky = max(peaky, abs(yv))
-            crossy = max(crossy, -sgny * yv)
-            if ya * na < 0:  # c1 crosses 0 in this step: y is extremal there (dy/dt = s sin(theta))
-                lo, hi = 0.0, 1.0
-                for _ in range(60):
-                    mid = 0.5 * (lo + hi)
-                    if hermite(mid, ya, fa, na, nfa, hcur) * ya > 0:
-                        lo = mid
-                    else:
-                        hi = mid
-                c3m = hermite(0.5 * (lo + hi), yb, fb, nb, nfb, hcur)
-                (ym,) = y_fn(0.0, c3m, k1_, k2_, k3_, ff, hh_, ss)
-                peaky = max(peaky, abs(ym))
-                crossy = max(crossy, -sgny * ym)
-            (wv,) = omega_fn(na, nb, k1_, k2_, k3_, ff, hh_, ss)
-            peakw = max(peakw, abs(wv))
-            end_out = max(abs(na), abs(nb)) > band
-            if outside and not end_out:
-                have_exit = True
-                exit_t0, exit_h = t, hcur
-                exit_y0a, exit_y0b, exit_f0a, exit_f0b = ya, yb, fa, fb
-                exit_y1a, exit_y1b, exit_f1a, exit_f1b = na, nb, nfa, nfb
-            outside = end_out
+            if not store:  # the metrics (trajectory mode only records the states)
+                lo1, hi1 = span(ya, fa, na, nfa, hcur)
+                lo3, hi3 = span(yb, fb, nb, nfb, hcur)
+                cross1 = max(cross1, -sgn1 * lo1, -sgn1 * hi1)
+                cross3 = max(cross3, -sgn3 * lo3, -sgn3 * hi3)
+                peak1 = max(peak1, -lo1, hi1)
+                peak3 = max(peak3, -lo3, hi3)
+                (yv,) = y_fn(na, nb, k1_, k2_, k3_, ff, hh_, ss)
+                peaky = max(peaky, abs(yv))
+                crossy = max(crossy, -sgny * yv)
+                if (
+                    ya * na < 0
+                ):  # c1 crosses 0 in this step: y is extremal there (dy/dt = s sin(theta))
+                    lo, hi = 0.0, 1.0
+                    for _ in range(60):
+                        mid = 0.5 * (lo + hi)
+                        if hermite(mid, ya, fa, na, nfa, hcur) * ya > 0:
+                            lo = mid
+                        else:
+                            hi = mid
+                    c3m = hermite(0.5 * (lo + hi), yb, fb, nb, nfb, hcur)
+                    (ym,) = y_fn(0.0, c3m, k1_, k2_, k3_, ff, hh_, ss)
+                    peaky = max(peaky, abs(ym))
+                    crossy = max(crossy, -sgny * ym)
+                (wv,) = omega_fn(na, nb, k1_, k2_, k3_, ff, hh_, ss)
+                peakw = max(peakw, abs(wv))
+                end_out = max(abs(na), abs(nb)) > band
+                if outside and not end_out:
+                    have_exit = True
+                    exit_t0, exit_h = t, hcur
+                    exit_y0a, exit_y0b, exit_f0a, exit_f0b = ya, yb, fa, fb
+                    exit_y1a, exit_y1b, exit_f1a, exit_f1b = na, nb, nfa, nfb
+                outside = end_out
             t_new = t_end if last_to_target else t + hcur
             if store:  # dense output: the cubic Hermite interpolant of the step
                 while iout < t_out.size and t_out[iout] <= t_new:
