@@ -60,6 +60,7 @@ __all__ = [
     "config_from_dict",
     "image_loop",
     "measurement_analysis",
+    "mounted_image_dynamics",
     "mounting_equilibrium",
     "mounting_symbolic",
     "public",
@@ -336,6 +337,25 @@ def _mounted_functions():
         sp.lambdify(args, law, "math"),
         sp.lambdify(args, J, "numpy"),
     )
+
+
+@cache
+def mounted_image_dynamics() -> sp.Matrix:
+    r"""The image dynamics, Eq. (11), for a camera mounted with errors ``d, psi, tau``.
+
+    The chain rule on :func:`.geometry.mounted_line` along the unicycle,
+    Eq. (10), written in the pose ``(y, theta)`` (the inverse map of the
+    image is no longer the paper's simple one).
+
+    Returns
+    -------
+    sympy.Matrix
+        ``[dc1/dt, dc3/dt]`` in terms of ``y, theta, s, omega, f, h, d, psi, tau``.
+    """
+    k1, k3 = geometry.mounted_line(_d, _psi, _tau)
+    coeffs = sp.Matrix([k1, k3])
+    rates = sp.Matrix([kinematics.unicycle()[1], omega])  # d/dt (y, theta)
+    return coeffs.jacobian(sp.Matrix([y, theta])) * rates
 
 
 @cache

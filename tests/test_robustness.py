@@ -180,3 +180,31 @@ def test_bad_settings_exit_2_and_write_nothing(tmp_path, capsys, data, key):
     assert main(["robustness", "--config", str(cfg), "--out", str(out)]) == 2
     assert key in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_mounted_image_dynamics_reduce_to_eq11_without_errors():
+    from linetrack_analysis import kinematics
+    from linetrack_analysis.symbols import omega
+
+    dyn = R.mounted_image_dynamics().subs(
+        {
+            sp.Symbol("d", real=True): 0,
+            sp.Symbol("psi", real=True): 0,
+            sp.Symbol("tau", real=True): 0,
+        }
+    )
+    ref = kinematics.image_dynamics()
+    k1, k3 = geometry.normalised_line()
+    for th, yy in ((0.3, -0.4), (-1.1, 0.7)):
+        point = {theta: th, y: yy, f: 1.2, h: 0.9, s: 0.5, omega: 0.3}
+        ref_at = ref.subs({c1: k1, c3: k3}).subs(point)
+        assert max(abs(float(a - b)) for a, b in zip(dyn.subs(point), ref_at, strict=True)) < 1e-12
+
+
+def test_yaw_error_biases_the_image_equilibrium():
+    """With a yaw error, c1 = -tan(psi) at the equilibrium (theta = 0): the image is not driven to 0."""
+    psi = 0.1
+    k1, _ = R._mounted_functions()[0](
+        R.yaw_bias(SC, psi), 0.0, 0.0, psi, 0.0, SC.K1, SC.K2, SC.K3, SC.f, SC.h, SC.s
+    )
+    assert math.isclose(k1, -math.tan(psi), rel_tol=1e-9)
