@@ -126,24 +126,36 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_simulation(result, out: Path) -> list[Path]:
+def _write_outputs(out: Path, data: dict, figures, writers=()) -> list[Path]:
+    """Write ``writers`` (name, function of path), JSON ``data`` files and figures into ``out``."""
     from . import plots
     from .files import atomic_write
-    from .simulation import write_csv
 
     out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "trajectory.csv", out / "summary.json"]
-    write_csv(result, paths[0])
-    atomic_write(paths[1], json.dumps(result.summary(), indent=2) + "\n")
-    figures = {
-        "fig4_coefficients.png": plots.plot_coefficients(result),
-        "path.png": plots.plot_path(result),
-        "lyapunov_omega.png": plots.plot_lyapunov_and_input(result),
-    }
-    for name, fig in figures.items():
+    paths = []
+    for name, write in writers:
+        write(out / name)
+        paths.append(out / name)
+    for name, obj in data.items():
+        atomic_write(out / name, json.dumps(obj, indent=2, default=_json_default) + "\n")
+        paths.append(out / name)
+    for name, fig in figures:
         plots.save_figure(fig, out / name)
         paths.append(out / name)
     return paths
+
+
+def _write_simulation(result, out: Path) -> list[Path]:
+    from . import plots
+    from .simulation import write_csv
+
+    figures = [
+        ("fig4_coefficients.png", plots.plot_coefficients(result)),
+        ("path.png", plots.plot_path(result)),
+        ("lyapunov_omega.png", plots.plot_lyapunov_and_input(result)),
+    ]
+    writers = [("trajectory.csv", lambda path: write_csv(result, path))]
+    return _write_outputs(out, {"summary.json": result.summary()}, figures, writers)
 
 
 def _print_summary(summary: dict) -> None:
@@ -204,21 +216,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _write_sweep(result, out: Path) -> list[Path]:
     from . import plots, sweep
-    from .files import atomic_write
 
-    figures = {
-        "sweep_heatmaps.png": plots.plot_sweep_heatmaps(result),
-        "pole_paths.png": plots.plot_pole_paths(result),
-        "linear_vs_nonlinear.png": plots.plot_linear_vs_nonlinear(result),
-    }
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "sweep.csv", out / "sweep_summary.json"]
-    sweep.write_csv(result, paths[0])
-    atomic_write(paths[1], json.dumps(result.summary(), indent=2) + "\n")
-    for name, fig in figures.items():
-        plots.save_figure(fig, out / name)
-        paths.append(out / name)
-    return paths
+    figures = [
+        ("sweep_heatmaps.png", plots.plot_sweep_heatmaps(result)),
+        ("pole_paths.png", plots.plot_pole_paths(result)),
+        ("linear_vs_nonlinear.png", plots.plot_linear_vs_nonlinear(result)),
+    ]
+    writers = [("sweep.csv", lambda path: sweep.write_csv(result, path))]
+    return _write_outputs(out, {"sweep_summary.json": result.summary()}, figures, writers)
 
 
 def _print_sweep(summary: dict) -> None:
@@ -291,24 +296,13 @@ def _json_default(value):
 
 def _write_robustness(results, scenario, out: Path) -> list[Path]:
     from . import plots, robustness
-    from .files import atomic_write
 
     figures = plots.plot_robustness(results, scenario)
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "robustness.json"
-    atomic_write(
-        path, json.dumps(robustness.public(results), indent=2, default=_json_default) + "\n"
-    )
-    paths = [path]
-    for name, fig in figures:
-        plots.save_figure(fig, out / name)
-        paths.append(out / name)
-    return paths
+    return _write_outputs(out, {"robustness.json": robustness.public(results)}, figures)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from . import sweep
-    from .files import atomic_write
     from .linearization import linearize
     from .report import write_verification
     from .scenario import paper_scenario
@@ -320,9 +314,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     paths = write_verification(out, ver)
     scenario = paper_scenario()
     lin = linearize(scenario)
-    lin_path = out / "linearization.json"
-    atomic_write(lin_path, json.dumps(lin.to_json(), indent=2) + "\n")
-    paths.append(lin_path)
+    paths += _write_outputs(out, {"linearization.json": lin.to_json()}, [])
     paths += _write_simulation(simulate(scenario), out / "simulation")
     print("report: sweeping the default grid", file=sys.stderr, flush=True)
     result = sweep.run_sweep(sweep.default_grid(), scenario)
