@@ -356,31 +356,46 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="printed against derived, Eqs. (1)-(16)")
     check.add_argument("--json", action="store_true", help="print one JSON object")
     check.set_defaults(run=_cmd_check)
-    lin = sub.add_parser("linearize", help="the closed loop linearised at c = 0")
-    lin.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
-    lin.add_argument("--json", action="store_true", help="print one JSON object")
-    lin.set_defaults(run=_cmd_linearize)
-    sim = sub.add_parser("simulate", help="simulate the closed loop")
-    sim.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
-    sim.add_argument(
-        "--out", default="reports/simulation", help="output folder (default: reports/simulation)"
+
+    def command(
+        name: str,
+        helptext: str,
+        run,
+        out: str | None = None,
+        json_help: str = "print one JSON object",
+    ):
+        cmd = sub.add_parser(name, help=helptext)
+        cmd.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
+        if out is not None:
+            cmd.add_argument("--out", default=out, help=f"output folder (default: {out})")
+        cmd.add_argument("--json", action="store_true", help=json_help)
+        cmd.set_defaults(run=run)
+        return cmd
+
+    command("linearize", "the closed loop linearised at c = 0", _cmd_linearize)
+    command(
+        "simulate",
+        "simulate the closed loop",
+        _cmd_simulate,
+        "reports/simulation",
+        "print the summary as JSON",
     )
-    sim.add_argument("--json", action="store_true", help="print the summary as JSON")
-    sim.set_defaults(run=_cmd_simulate)
-    sw = sub.add_parser("sweep", help="sweep the gains and speed")
-    sw.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
+    sw = command(
+        "sweep",
+        "sweep the gains and speed",
+        _cmd_sweep,
+        "reports/sweep",
+        "print the summary as JSON",
+    )
     sw.add_argument("--grid", metavar="FILE", help="grid TOML (default: the packaged grid)")
-    sw.add_argument("--out", default="reports/sweep", help="output folder (default: reports/sweep)")
-    sw.add_argument("--json", action="store_true", help="print the summary as JSON")
-    sw.set_defaults(run=_cmd_sweep)
-    rob = sub.add_parser("robustness", help="test the robustness claim")
-    rob.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
-    rob.add_argument("--config", metavar="FILE", help="robustness settings TOML (see README)")
-    rob.add_argument(
-        "--out", default="reports/robustness", help="output folder (default: reports/robustness)"
+    rob = command(
+        "robustness",
+        "test the robustness claim",
+        _cmd_robustness,
+        "reports/robustness",
+        "print the results as JSON",
     )
-    rob.add_argument("--json", action="store_true", help="print the results as JSON")
-    rob.set_defaults(run=_cmd_robustness)
+    rob.add_argument("--config", metavar="FILE", help="robustness settings TOML (see README)")
     report = sub.add_parser("report", help="write the reports")
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
     report.add_argument("--skip-notebooks", action="store_true", help="no notebooks and no PDFs")
