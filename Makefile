@@ -2,7 +2,7 @@
 SYSPYTHON ?= python3
 VENV      := .venv
 PY        := $(VENV)/bin/python
-SETUP     := $(SYSPYTHON) linetrack_analysis/environment.py
+SETUP     := $(SYSPYTHON) tools/environment.py
 # matplotlib caches font paths; a cache per venv never points into another (deleted) venv.
 export MPLCONFIGDIR := $(abspath $(VENV))/matplotlib
 

@@ -22,9 +22,10 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from linetrack_analysis import batch, lyapunov, simulation, sweep
-from linetrack_analysis.scenario import paper_scenario
-from linetrack_analysis.symbols import K1, K2, K3, c1, c3, f, h, s
+from linetrack_analysis.numeric import batch, simulation, sweep
+from linetrack_analysis.numeric.scenario import paper_scenario
+from linetrack_analysis.symbolic import lyapunov
+from linetrack_analysis.symbolic.symbols import K1, K2, K3, c1, c3, f, h, s
 
 
 def _loops(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -28,15 +28,9 @@ def main() -> None:
     t_import = time.perf_counter()
     import sympy as sp  # noqa: F401
 
-    from linetrack_analysis import (
-        geometry,
-        interaction,
-        kinematics,
-        kurashiki,
-        lyapunov,
-        paper,
-        verification,
-    )
+    from linetrack_analysis.paper import forms as paper
+    from linetrack_analysis.paper import verification
+    from linetrack_analysis.symbolic import geometry, interaction, kinematics, kurashiki, lyapunov
 
     import_s = time.perf_counter() - t_import
     eq7 = paper.printed("7").printed.rhs

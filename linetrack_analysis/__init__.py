@@ -1,18 +1,32 @@
 """linetrack-analysis: symbolic and numerical analysis of image-based line tracking.
 
 The paper analysed is "Trajectory Tracking Control for Nonholonomic Mobile
-Robots by an Image-Based Approach" (``shared/paper.md``): a unicycle robot with
-a downward camera drives the image of a floor line, ``c1*u + v + c3 = 0``, to
-``c1 = c3 = 0`` with a Lyapunov controller (Eqs. 12-16).
+Robots by an Image-Based Approach": a unicycle robot with a downward camera
+drives the image of a floor line, ``c1*u + v + c3 = 0``, to ``c1 = c3 = 0``
+with a Lyapunov controller (Eqs. 12-16).
 
-Layers, each depending only on the ones before it:
+The package is layered in subpackages by dependency tier; each imports only
+from the tiers above it in this list:
 
-- geometry: :mod:`.symbols`, :mod:`.geometry` (Eqs. 1-6, 8-9)
-- kinematics: :mod:`.kinematics` (Eqs. 10-11), :mod:`.interaction` (ViSP cross-check)
-- control: :mod:`.lyapunov` (Eqs. 12-16)
-- analysis: :mod:`.kurashiki` (Eq. 7), :mod:`.paper` (printed forms),
-  :mod:`.verification` (printed against derived)
-- presentation: :mod:`.cli`, :mod:`.report`
+``symbolic`` (sympy, numpy)
+    symbols, projection geometry (Eqs. 1-6, 8-9), kinematics (Eqs. 10-11),
+    the ViSP interaction-matrix cross-check, the Lyapunov design (Eqs. 12-16),
+    Kurashiki's sign formula (Eq. 7) and its sign regions.
+``paper`` (sympy, numpy)
+    the paper's printed forms and the verification registry (printed
+    against derived). With ``symbolic`` this is all ``linetrack check`` needs.
+``numeric`` (the ``analysis`` extra: casadi, control, scipy, numba)
+    scenarios, the CasADi model, linearisation, simulation, metrics, the
+    batch simulator and gain sweeps.
+``robustness`` (``analysis``)
+    the paper's robustness claim, one module per study.
+``publish`` (``analysis`` for plots, ``notebooks`` for notebooks and PDFs)
+    figures, executed notebooks, the report.
+
+Beside them: :mod:`.defaults` (the one table of defaults), :mod:`.files`
+(atomic writes) and :mod:`.cli` (the ``linetrack`` command). The Section VII
+problems get subpackages of their own beside ``robustness``. The repository's
+bootstrap (``tools/environment.py``) is not part of the installed package.
 
 Importing the package imports nothing heavy; import the modules you need.
 """

@@ -48,7 +48,7 @@ class InputError(ValueError):
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from .verification import verify
+    from .paper.verification import verify
 
     report = verify()
     if args.json:
@@ -74,7 +74,7 @@ def _out_dir(value: str) -> Path:
 
 
 def _scenario(path: str | None):
-    from .scenario import ScenarioError, ScenarioWarning, load_scenario
+    from .numeric.scenario import ScenarioError, ScenarioWarning, load_scenario
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ScenarioWarning)
@@ -88,7 +88,7 @@ def _scenario(path: str | None):
 
 
 def _cmd_linearize(args: argparse.Namespace) -> int:
-    from .linearization import linearize
+    from .numeric.linearization import linearize
 
     scenario = _scenario(args.scenario)
     lin = linearize(scenario)
@@ -110,7 +110,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .simulation import simulate
+    from .numeric.simulation import simulate
 
     scenario = _scenario(args.scenario)
     out = _out_dir(args.out)
@@ -118,7 +118,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     summary = result.summary()
     paths = _write_simulation(result, out)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(_dumps(summary))
     else:
         _print_summary(summary)
         for path in paths:
@@ -126,10 +126,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _dumps(obj) -> str:
+    """Strict JSON (no NaN or infinity: undefined is null) of a record or plain data."""
+    from .records import jsonable
+
+    return json.dumps(jsonable(obj), indent=2, allow_nan=False)
+
+
 def _write_outputs(out: Path, data: dict, figures, writers=()) -> list[Path]:
     """Write ``writers`` (name, function of path), JSON ``data`` files and figures into ``out``."""
-    from . import plots
     from .files import atomic_write
+    from .publish import plots
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -137,7 +144,7 @@ def _write_outputs(out: Path, data: dict, figures, writers=()) -> list[Path]:
         write(out / name)
         paths.append(out / name)
     for name, obj in data.items():
-        atomic_write(out / name, json.dumps(obj, indent=2, default=_json_default) + "\n")
+        atomic_write(out / name, _dumps(obj) + "\n")
         paths.append(out / name)
     for name, fig in figures:
         plots.save_figure(fig, out / name)
@@ -146,8 +153,8 @@ def _write_outputs(out: Path, data: dict, figures, writers=()) -> list[Path]:
 
 
 def _write_simulation(result, out: Path) -> list[Path]:
-    from . import plots
-    from .simulation import write_csv
+    from .numeric.simulation import write_csv
+    from .publish import plots
 
     figures = [
         ("fig4_coefficients.png", plots.plot_coefficients(result)),
@@ -158,32 +165,30 @@ def _write_simulation(result, out: Path) -> list[Path]:
     return _write_outputs(out, {"summary.json": result.summary()}, figures, writers)
 
 
-def _print_summary(summary: dict) -> None:
-    fin = summary["final"]
-    print(f"scenario: {summary['scenario']}   status: {summary['status']} {summary['message']}")
+def _print_summary(summary) -> None:
+    fin = summary.final
+    print(f"scenario: {summary.scenario}   status: {summary.status} {summary.message}")
     print(
-        f"final (t = {fin['t']:g} s): x = {fin['x']:.6g}, y = {fin['y']:.3e}, theta = {fin['theta']:.3e}, "
-        f"c1 = {fin['c1']:.3e}, c3 = {fin['c3']:.3e}"
+        f"final (t = {fin.t:g} s): x = {fin.x:.6g}, y = {fin.y:.3e}, theta = {fin.theta:.3e}, "
+        f"c1 = {fin.c1:.3e}, c3 = {fin.c3:.3e}"
     )
-    ts = summary["settling_time"]
-    print(
-        f"settling time: {'not settled' if ts is None else f'{ts:g} s'}  [{summary['settle_band']}]"
-    )
+    ts = summary.settling_time
+    print(f"settling time: {'not settled' if ts is None else f'{ts:g} s'}  [{summary.settle_band}]")
     for name in ("c1", "c3", "y", "theta"):
-        os_ = summary["overshoot"][name]
+        os_ = getattr(summary.overshoot, name)
         os_text = "n/a" if os_ is None else f"{100 * os_:.1f} %"
-        print(f"  {name:<6} peak |.| = {summary['peak'][name]:.4g}   overshoot = {os_text}")
-    print(f"  peak |omega| = {summary['peak']['omega']:.4g} rad/s")
+        print(f"  {name:<6} peak |.| = {getattr(summary.peak, name):.4g}   overshoot = {os_text}")
+    print(f"  peak |omega| = {summary.peak.omega:.4g} rad/s")
     print(
-        f"V decreased monotonically: {summary['V_monotone']} (largest rise {summary['V_max_increase']:.2e})"
+        f"V decreased monotonically: {summary.V_monotone} (largest rise {summary.V_max_increase:.2e})"
     )
-    print(f"image and world models agree to {summary['image_world_max_diff']:.2e}")
+    print(f"image and world models agree to {summary.image_world_max_diff:.2e}")
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from . import sweep
+    from .numeric import sweep
 
     scenario = _scenario(args.scenario)
     try:
@@ -194,11 +199,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     est = sweep.estimate(grid)
     print(
         f"sweep: {grid.n_points} grid points x {max(1, len(grid.poses))} initial poses = "
-        f"{int(est['loops'])} closed loops; about {est['memory_mb']:.0f} MB",
+        f"{est.loops} closed loops; about {est.memory_mb:.0f} MB",
         file=sys.stderr,
     )
     try:
-        with tqdm(total=int(est["loops"]), unit="loop", file=sys.stderr, disable=None) as bar:
+        with tqdm(total=est.loops, unit="loop", file=sys.stderr, disable=None) as bar:
             result = sweep.run_sweep(grid, scenario, progress=bar.update)
         paths = _write_sweep(result, out)
     except KeyboardInterrupt:
@@ -206,7 +211,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 130
     summary = result.summary()
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(_dumps(summary))
     else:
         _print_sweep(summary)
         for path in paths:
@@ -215,7 +220,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _write_sweep(result, out: Path) -> list[Path]:
-    from . import plots, sweep
+    from .numeric import sweep
+    from .publish import plots
 
     figures = [
         ("sweep_heatmaps.png", plots.plot_sweep_heatmaps(result)),
@@ -226,30 +232,34 @@ def _write_sweep(result, out: Path) -> list[Path]:
     return _write_outputs(out, {"sweep_summary.json": result.summary()}, figures, writers)
 
 
-def _print_sweep(summary: dict) -> None:
+def _g(value, fmt: str = ".3g") -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
+def _print_sweep(summary) -> None:
     print(
-        f"closed loops: {summary['closed_loops']}, converged: {summary['converged']}, "
-        f"linear/nonlinear disagreements on y overshoot: {summary['disagreements']}"
+        f"closed loops: {summary.closed_loops}, converged: {summary.converged}, "
+        f"linear/nonlinear disagreements on y overshoot: {summary.disagreements}"
     )
-    print(f"criterion: {summary['criterion']}")
+    print(f"criterion: {summary.criterion}")
     for label in ("best", "best_at_scenario_speed", "paper"):
-        rec = summary[label]
+        rec = getattr(summary, label)
         if rec is None:
             print(f"{label}: none meets the criterion")
             continue
-        ts = rec["settling_time"]
         print(
-            f"{label}: K1 = {rec['K1']:.4g}, K2 = {rec['K2']:.4g}, K3 = {rec['K3']:.4g}, s = {rec['s']:.4g}: "
-            f"settling {'n/a' if ts is None else f'{ts:.3f} s'}, overshoot y {rec['overshoot_y']:.3g}, "
-            f"peak |omega| {rec['peak_omega']:.3g} rad/s, zeta {rec['zeta']:.3g}"
+            f"{label}: K1 = {rec.K1:.4g}, K2 = {rec.K2:.4g}, K3 = {rec.K3:.4g}, s = {rec.s:.4g}: "
+            f"settling {_g(rec.settling_time, '.3f')} s, overshoot y {_g(rec.overshoot_y)}, "
+            f"peak |omega| {rec.peak_omega:.3g} rad/s, zeta {_g(rec.zeta)}"
         )
-    v = summary["validation"]
+    v = summary.validation
     print(
-        f"batch simulator vs {v['reference']} on {v['sample']} loops: max |error| = {v['max_abs_error']:.2e}"
+        f"batch simulator vs {v.reference} on {v.sample} loops: max |error| = {v.max_abs_error:.2e}"
     )
-    tm = summary["timing"]
+    tm = summary.timing
     print(
-        f"nonlinear: {tm['nonlinear_loops_per_second']:.0f} closed loops/s; total {tm['total_seconds']:.1f} s"
+        f"nonlinear: {_g(tm.nonlinear_loops_per_second, '.0f')} closed loops/s; "
+        f"total {tm.total_seconds:.1f} s"
     )
 
 
@@ -273,41 +283,24 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
         raise InputError(f"robustness config: {exc}") from None
     out = _out_dir(args.out)
     results = robustness.run_all(scenario, cfg)
-    paths = _write_robustness(results, scenario, out)
+    paths = _write_outputs(out, {"robustness.json": results}, results.plots())
     if args.json:
-        print(json.dumps(robustness.public(results), indent=2, default=_json_default))
+        print(_dumps(results))
     else:
-        for row in results["table"]:
-            print(f"{row['effect']:<38} {row['margin']}")
+        for row in results.table:
+            print(f"{row.effect:<38} {row.margin}")
         for path in paths:
             print(f"wrote {path}")
     return 0
 
 
-def _json_default(value):
-    import numpy as np
-
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and value != value:
-        return None
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-def _write_robustness(results, scenario, out: Path) -> list[Path]:
-    from . import plots, robustness
-
-    figures = plots.plot_robustness(results, scenario)
-    return _write_outputs(out, {"robustness.json": robustness.public(results)}, figures)
-
-
 def _cmd_report(args: argparse.Namespace) -> int:
-    from . import sweep
-    from .linearization import linearize
-    from .report import write_verification
-    from .scenario import paper_scenario
-    from .simulation import simulate
-    from .verification import verify
+    from .numeric import sweep
+    from .numeric.linearization import linearize
+    from .numeric.scenario import paper_scenario
+    from .numeric.simulation import simulate
+    from .paper.verification import verify
+    from .publish.report import write_verification
 
     out = _out_dir(args.out)
     ver = verify()
@@ -320,12 +313,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     result = sweep.run_sweep(sweep.default_grid(), scenario)
     paths += _write_sweep(result, out / "sweep")
     if not args.skip_notebooks:
-        from .publish import NotebookFailed, build_reports
+        from .publish.notebooks import NotebookFailed, build_reports
 
         facts = {
             "verification": ver.to_json(),
             "linearization": lin.to_json(),
-            "sweep": result.summary(),
+            "sweep": result.summary().to_json(),
         }
         try:
             paths += build_reports(out, facts)

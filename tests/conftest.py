@@ -2,11 +2,30 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
 from hypothesis import strategies as st
+
+#: The repository (the bootstrap lives outside the installed package, in tools/).
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load_bootstrap():
+    name = "linetrack_bootstrap"
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / "environment.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+#: ``tools/environment.py``, the repository's standard-library bootstrap.
+bootstrap = _load_bootstrap()
 
 settings.register_profile("default", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("default")
@@ -22,7 +41,7 @@ positives = st.floats(min_value=-2.0, max_value=2.0).map(lambda e: 10.0**e)
 @pytest.fixture(scope="session")
 def report():
     """The full verification, computed once."""
-    from linetrack_analysis.verification import verify
+    from linetrack_analysis.paper.verification import verify
 
     return verify()
 

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from linetrack_analysis import batch, simulation
-from linetrack_analysis.scenario import paper_scenario
+from linetrack_analysis.numeric import batch, rodas, simulation
+from linetrack_analysis.numeric.scenario import paper_scenario
 
 
 def _fixed_step_error(n_steps: int, weights: str) -> float:
     """RODAS4 with fixed steps on a van der Pol oscillator, against a tight reference."""
     from scipy.integrate import solve_ivp
 
-    tab = batch.rodas4_tableau()
+    tab = rodas.rodas4_tableau()
     g, a, c, m = float(tab["gamma"]), tab["a"], tab["c"], tab[weights]
 
     def f(y):
@@ -48,7 +48,7 @@ def test_rodas4_has_order_4_and_its_embedded_method_order_3():
 
 
 def test_rodas4_is_l_stable():
-    tab = batch.rodas4_tableau()
+    tab = rodas.rodas4_tableau()
     g, a, c, m = float(tab["gamma"]), tab["a"], tab["c"], tab["m"]
     for lam in (-1e4, -1e8):
         # one step of size 1 on y' = lam y from y = 1: R(lam) -> 0
@@ -105,12 +105,12 @@ def test_metrics_agree_with_the_cvodes_simulation():
     c0 = np.array([simulation.initial_coefficients(sc)])
     res = batch.simulate_batch(p, c0, sc.horizon, settle_fraction=sc.settle_fraction)
     # settling refined between steps: within one output sample of the 0.01 s record
-    assert abs(res.column("settling_time")[0] - summary["settling_time"]) <= sc.dt + 1e-9
-    assert math.isclose(res.column("peak_y")[0], summary["peak"]["y"], rel_tol=1e-4)
+    assert abs(res.column("settling_time")[0] - summary.settling_time) <= sc.dt + 1e-9
+    assert math.isclose(res.column("peak_y")[0], summary.peak.y, rel_tol=1e-4)
     assert math.isclose(
-        res.column("cross_c1")[0] / abs(c0[0, 0]), summary["overshoot"]["c1"], rel_tol=1e-3
+        res.column("cross_c1")[0] / abs(c0[0, 0]), summary.overshoot.c1, rel_tol=1e-3
     )
-    assert math.isclose(res.column("peak_omega")[0], summary["peak"]["omega"], rel_tol=1e-3)
+    assert math.isclose(res.column("peak_omega")[0], summary.peak.omega, rel_tol=1e-3)
     assert res.column("cross_y")[0] == 0.0
 
 
@@ -127,4 +127,4 @@ def test_results_are_deterministic(loops):
     params, c0 = loops
     a = batch.simulate_batch(params, c0, 20.0)
     b = batch.simulate_batch(params, c0, 20.0, threads=1)
-    assert np.array_equal(a.metrics, b.metrics)
+    assert np.array_equal(a.metrics, b.metrics, equal_nan=True)

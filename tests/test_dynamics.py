@@ -8,9 +8,9 @@ import sympy as sp
 from conftest import headings, positives, reals
 from hypothesis import given
 
-from linetrack_analysis import geometry, interaction, kinematics
-from linetrack_analysis.paper import printed
-from linetrack_analysis.symbols import c1, c3, f, h, omega, s, theta, y
+from linetrack_analysis.paper.forms import printed
+from linetrack_analysis.symbolic import geometry, interaction, kinematics
+from linetrack_analysis.symbolic.symbols import c1, c3, f, h, omega, s, theta, y
 
 _coeffs = sp.lambdify((y, theta, f, h), list(geometry.normalised_line()), "math")
 _dyn = sp.lambdify((c1, c3, f, h, s, omega), list(kinematics.image_dynamics()), "math")
@@ -18,7 +18,7 @@ _dyn = sp.lambdify((c1, c3, f, h, s, omega), list(kinematics.image_dynamics()), 
 
 def test_unicycle_satisfies_its_constraints():
     rates = kinematics.unicycle()
-    from linetrack_analysis.symbols import dtheta_dt, dx_dt, dy_dt
+    from linetrack_analysis.symbolic.symbols import dtheta_dt, dx_dt, dy_dt
 
     subs = {dx_dt: rates[0], dy_dt: rates[1], dtheta_dt: rates[2]}
     for eq in kinematics.unicycle_constraints():

@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import ROOT, bootstrap
 
-from linetrack_analysis.environment import ROOT, EnvironmentError_, load_environment
+EnvironmentError_ = bootstrap.EnvironmentError_
+load_environment = bootstrap.load_environment
 
 GOOD = (ROOT / "environment.toml").read_text()
 
@@ -68,7 +70,7 @@ def test_bad_declarations_name_the_key(tmp_path, edit, message):
 
 def test_bootstrap_usage_error_exits_2():
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "linetrack_analysis" / "environment.py"), "nonsense"],
+        [sys.executable, str(ROOT / "tools" / "environment.py"), "nonsense"],
         capture_output=True,
         text=True,
         check=False,

@@ -9,9 +9,9 @@ import sympy as sp
 from conftest import close, headings, positives, reals
 from hypothesis import assume, given
 
-from linetrack_analysis import geometry
-from linetrack_analysis.paper import printed
-from linetrack_analysis.symbols import c1, c3, f, h, lam, theta, u, v, x, y
+from linetrack_analysis.paper.forms import printed
+from linetrack_analysis.symbolic import geometry
+from linetrack_analysis.symbolic.symbols import c1, c3, f, h, lam, theta, u, v, x, y
 
 _POSE = (x, y, theta, f, h)
 _project = sp.lambdify(

@@ -9,9 +9,9 @@ from conftest import reals
 from hypothesis import given
 from hypothesis import strategies as st
 
-from linetrack_analysis import kurashiki
-from linetrack_analysis.paper import printed
-from linetrack_analysis.symbols import c1, c3, f, h, theta, u3, v3
+from linetrack_analysis.paper.forms import printed
+from linetrack_analysis.symbolic import kurashiki
+from linetrack_analysis.symbolic.symbols import c1, c3, f, h, theta, u3, v3
 
 EQ7 = printed("7").printed.rhs
 AGREES_WHEN = kurashiki.analyse_sign_formula(EQ7).agrees_when

@@ -8,9 +8,9 @@ import sympy as sp
 from conftest import positives, reals
 from hypothesis import given
 
-from linetrack_analysis import lyapunov
-from linetrack_analysis.paper import printed
-from linetrack_analysis.symbols import K1, K2, K3, V, c1, c3, f, h, s
+from linetrack_analysis.paper.forms import printed
+from linetrack_analysis.symbolic import lyapunov
+from linetrack_analysis.symbolic.symbols import K1, K2, K3, V, c1, c3, f, h, s
 
 _ARGS = (c1, c3, K1, K2, K3, f, h, s)
 _loop = sp.lambdify(_ARGS, list(lyapunov.closed_loop()), "math")

@@ -5,7 +5,9 @@ from __future__ import annotations
 import nbformat
 import pytest
 
-from linetrack_analysis import publish
+from linetrack_analysis.publish import notebooks as publish
+
+pytestmark = pytest.mark.notebook
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +58,8 @@ def test_stored_notebooks_have_no_timings(executed):
 def test_combined_pdf_contains_the_equation_table_and_kurashiki(executed, tmp_path):
     from pypdf import PdfReader
 
-    from linetrack_analysis import linearization, scenario, sweep, verification
+    from linetrack_analysis.numeric import linearization, scenario, sweep
+    from linetrack_analysis.paper import verification
 
     grid = sweep.grid_from_dict(
         {

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from linetrack_analysis.regions import (
+from linetrack_analysis.symbolic.regions import (
     SignRegion,
     region_condition,
     sign_regions,

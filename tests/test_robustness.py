@@ -9,19 +9,43 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from linetrack_analysis import geometry
-from linetrack_analysis import robustness as R
+from linetrack_analysis import robustness
 from linetrack_analysis.cli import main
-from linetrack_analysis.scenario import paper_scenario, scenario_from_dict
-from linetrack_analysis.symbols import K1, K2, K3, c1, c3, f, h, s, theta, y
+from linetrack_analysis.numeric.scenario import paper_scenario, scenario_from_dict
+from linetrack_analysis.numeric.status import Status
+from linetrack_analysis.robustness import (
+    calibration,
+    config,
+    image_loop,
+    measurement,
+    mounting,
+    sampled,
+    sampling,
+    saturation,
+)
+from linetrack_analysis.symbolic import geometry
+from linetrack_analysis.symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, s, theta, y
 
 SC = paper_scenario()
-CFG = R.RobustnessConfig()
+CFG = config.RobustnessConfig()
+_d, _psi, _tau = sp.symbols("d psi tau", real=True)
+
+
+def _mounted_measure(d: float, psi: float, tau: float):
+    """A camera mounted with errors, measuring (c1, c3) at a pose relative to the line."""
+    k1, k3 = geometry.mounted_line(_d, _psi, _tau)
+    fn = sp.lambdify((y, theta, _d, _psi, _tau, f, h), [k1, k3], "math")
+
+    def measure(q):
+        a, b = fn(q[1], q[2], d, psi, tau, SC.f, SC.h)
+        return float(a), float(b)
+
+    return measure
 
 
 def test_calibration_vdot_is_indefinite_unless_kappa_is_one():
-    sym = R.calibration_symbolic()
-    k = R.kappa
+    sym = calibration.calibration_symbolic()
+    k = kappa
     expected = (1 - k) * f * s / h * K3 * c1 * c3 - K2 * c1**2
     assert sp.simplify(sym["dV_dt"] - expected) == 0
     assert sp.simplify(sym["dV_dt"].subs(k, 1) + K2 * c1**2) == 0
@@ -31,21 +55,21 @@ def test_calibration_vdot_is_indefinite_unless_kappa_is_one():
 
 
 def test_calibration_linearisation_is_stable_for_every_positive_kappa():
-    sym = R.calibration_symbolic()
+    sym = calibration.calibration_symbolic()
     pos = {v: sp.Symbol(v.name, positive=True) for v in (K1, K2, K3, f, h, s)}
     assert sym["trace"].xreplace(pos).is_negative
     assert sym["det"].xreplace(pos).is_positive
     assert sym["equilibria"] == [0]
-    assert sp.simplify(sym["zeta"] * sp.sqrt(R.kappa) - sym["zeta"].subs(R.kappa, 1)) == 0
+    assert sp.simplify(sym["zeta"] * sp.sqrt(kappa) - sym["zeta"].subs(kappa, 1)) == 0
 
 
 def test_calibration_simulation_converges_near_one_and_overshoots_for_large_kappa():
-    cfg = R.config_from_dict({"kappa": [0.5, 20.0, 3]})
-    res = R.calibration_analysis(SC, cfg)
-    rows = {round(r["kappa"], 6): r for r in res["rows"]}
-    assert all(r["converged"] for r in rows.values())
-    assert rows[20.0]["overshoot_y"] > rows[0.5]["overshoot_y"]
-    assert all(r["max_re_pole"] < 0 for r in rows.values())
+    cfg = config.config_from_dict({"kappa": [0.5, 20.0, 3]})
+    res = calibration.calibration_analysis(SC, cfg)
+    rows = {round(r.kappa, 6): r for r in res.rows}
+    assert all(r.converged for r in rows.values())
+    assert rows[20.0].run.overshoot_y > rows[0.5].run.overshoot_y
+    assert all(r.max_re_pole < 0 for r in rows.values())
 
 
 def test_mounted_line_reduces_to_the_paper_without_errors():
@@ -68,7 +92,7 @@ def test_mounted_line_does_not_depend_on_x():
 
 
 def test_yaw_bias_closed_form_and_equilibrium_agree():
-    sym = R.mounting_symbolic()
+    sym = mounting.mounting_symbolic()
     assert (
         sp.simplify(
             sym["y_star"] + K2 * h**2 * sp.sin(sp.Symbol("psi", real=True)) / (K3 * f**2 * s)
@@ -76,83 +100,93 @@ def test_yaw_bias_closed_form_and_equilibrium_agree():
         == 0
     )
     psi = math.radians(4)
-    eq = R.mounting_equilibrium(SC, 0.0, psi, 0.0)
-    assert eq["stable"]
-    assert math.isclose(eq["y_star"], R.yaw_bias(SC, psi), rel_tol=1e-9)
+    eq = mounting.mounting_equilibrium(SC, 0.0, psi, 0.0)
+    assert eq.stable
+    assert math.isclose(eq.y_star, mounting.yaw_bias(SC, psi), rel_tol=1e-9)
 
 
 def test_yaw_bias_is_where_the_sampled_loop_settles():
     psi = math.radians(5)
-    d, tau = 0.0, 0.0
-
-    def measure(q):
-        k1, k3 = R._mounted_functions()[0](
-            q[1], q[2], d, psi, tau, SC.K1, SC.K2, SC.K3, SC.f, SC.h, SC.s
-        )
-        return float(k1), float(k3)
-
-    run = R.simulate_sampled(
-        scenario_from_dict({"simulation": {"horizon": 30.0}}), 100.0, measure=measure
+    run = sampled.simulate_sampled(
+        scenario_from_dict({"simulation": {"horizon": 30.0}}),
+        100.0,
+        measure=_mounted_measure(0.0, psi, 0.0),
     )
-    assert run["status"] == "ok"
-    assert math.isclose(run["q"][-1, 1], R.yaw_bias(SC, psi), rel_tol=1e-3)
+    assert run.status == Status.OK
+    assert math.isclose(run.q[-1, 1], mounting.yaw_bias(SC, psi), rel_tol=1e-3)
 
 
 def test_offset_and_tilt_leave_no_bias():
     for args in ((0.3, 0.0, 0.0), (-0.3, 0.0, 0.0), (0.0, 0.0, math.radians(8))):
-        eq = R.mounting_equilibrium(SC, *args)
-        assert abs(eq["y_star"]) < 1e-9 and eq["stable"]
+        eq = mounting.mounting_equilibrium(SC, *args)
+        assert abs(eq.y_star) < 1e-9 and eq.stable
 
 
 def test_measurement_error_propagation_matches_monte_carlo():
-    res = R.measurement_analysis(SC, CFG)
-    pred, mc = np.array(res["predicted_std_c1_c3"]), np.array(res["monte_carlo_std_c1_c3"])
+    res = measurement.measurement_analysis(SC, CFG)
+    pred, mc = np.array(res.predicted_std_c1_c3), np.array(res.monte_carlo_std_c1_c3)
     np.testing.assert_allclose(mc, pred, rtol=0.08)
-    assert res["line_in_view"] and res["steady_std_y_m"] > 0
+    assert res.line_in_view and res.steady_std_y_m > 0
+
+
+def test_monte_carlo_draws_are_configurable():
+    few = measurement.measurement_analysis(SC, config.config_from_dict({"monte_carlo_draws": 50}))
+    many = measurement.measurement_analysis(SC, CFG)
+    assert few.monte_carlo_std_c1_c3 != many.monte_carlo_std_c1_c3
 
 
 def test_small_field_of_view_loses_the_line():
-    run = R.simulate_sampled(SC, 30.0, pixel_size=0.002, resolution=(320, 240))
-    assert run["status"] == "lost_line"
+    camera = sampled.Camera(pixel_size=0.002, resolution=(320, 240))
+    run = sampled.simulate_sampled(SC, 30.0, camera=camera)
+    assert run.status == Status.LOST_LINE
 
 
 def test_unicycle_step_is_exact():
+    from linetrack_analysis.numeric.closed_loop import unicycle_step
+
     q = np.array([0.0, 0.0, 0.3])
-    one = R.unicycle_step(q, 0.5, 0.7, 1.0)
+    one = unicycle_step(q, 0.5, 0.7, 1.0)
     many = q
     for _ in range(1000):
-        many = R.unicycle_step(many, 0.5, 0.7, 1e-3)
+        many = unicycle_step(many, 0.5, 0.7, 1e-3)
     np.testing.assert_allclose(one, many, atol=1e-12)
 
 
 def test_delay_margin_linear_and_nonlinear():
     sc = scenario_from_dict({"gains": {"K2": 1.0}})
-    res = R.sampling_analysis(sc, CFG)
-    dmax = res["max_stable_delay_frames"]
+    res = sampling.sampling_analysis(sc, CFG)
+    dmax = res.margins.max_stable_delay_frames
     assert dmax >= 1
-    assert R._stable(sc, 1 / 30, dmax) and not R._stable(sc, 1 / 30, dmax + 1)
-    assert res["nonlinear_at_max_delay"]["converged"]
+    assert sampling.stable_sampled(sc, 1 / 30, dmax)
+    assert not sampling.stable_sampled(sc, 1 / 30, dmax + 1)
+    assert res.nonlinear_at_max_delay.converged
     # far beyond the margin the nonlinear loop does not settle either
-    far = R._sampled_metrics(R.simulate_sampled(sc, 30.0, 4 * (dmax + 1)), sc)
-    assert not far["converged"]
+    far = sampling.sampled_figures(sampled.simulate_sampled(sc, 30.0, 4 * (dmax + 1)), sc)
+    assert not far.converged
+
+
+def test_delay_study_gains_are_configurable_and_include_the_scenarios():
+    res = sampling.sampling_analysis(SC, config.config_from_dict({"delay_K2": [0.5, 2.0]}))
+    assert [r.K2 for r in res.by_K2] == [0.5, 2.0, SC.K2]
 
 
 def test_lowest_frame_rate_brackets_stability():
-    fr = R.sampling_analysis(SC, CFG)["min_stable_frame_rate"]
-    assert R._stable(SC, 1 / (fr * 1.01), 0) and not R._stable(SC, 1 / (fr / 1.01), 0)
+    fr = sampling.min_stable_frame_rate(SC)
+    assert sampling.stable_sampled(SC, 1 / (fr * 1.01), 0)
+    assert not sampling.stable_sampled(SC, 1 / (fr / 1.01), 0)
 
 
 def test_saturation_margin():
-    cfg = R.config_from_dict({"omega_max": [0.05, 1.0, 4]})
-    res = R.saturation_analysis(SC, cfg)
-    conv = [r["converged"] for r in res["rows"]]
+    cfg = config.config_from_dict({"omega_max": [0.05, 1.0, 4]})
+    res = saturation.saturation_analysis(SC, cfg)
+    conv = [r.run.converged for r in res.rows]
     assert conv[-1] and not conv[0]
 
 
 def test_image_loop_tracks_the_ideal_loop():
-    res = R.image_loop(SC, CFG, frames=15)
-    assert res["status"] == "ok" and res["frames"] == 16
-    assert res["max_abs_diff_c"] < 0.05
+    res = image_loop.image_loop(SC, CFG, frames=15)
+    assert res.status == Status.OK and res.frames == 16
+    assert res.max_abs_diff_c < 0.05
 
 
 @pytest.mark.parametrize(
@@ -168,11 +202,14 @@ def test_image_loop_tracks_the_ideal_loop():
         ({"frame_rate": 0}, "frame_rate"),
         ({"omega_max": [0, 1, 3]}, "omega_max"),
         ({"kapa": [1, 2, 3]}, "kapa"),
+        ({"monte_carlo_draws": 0}, "monte_carlo_draws"),
+        ({"delay_K2": []}, "delay_K2"),
+        ({"delay_K2": [1.0, -2.0]}, "delay_K2"),
     ],
 )
 def test_bad_settings_exit_2_and_write_nothing(tmp_path, capsys, data, key):
-    with pytest.raises(R.RobustnessError) as err:
-        R.config_from_dict(data)
+    with pytest.raises(config.RobustnessError) as err:
+        config.config_from_dict(data)
     assert str(err.value).startswith(key)
     cfg = tmp_path / "r.toml"
     cfg.write_text("\n".join(f"{k} = {json.dumps(v)}" for k, v in data.items()) + "\n")
@@ -183,10 +220,10 @@ def test_bad_settings_exit_2_and_write_nothing(tmp_path, capsys, data, key):
 
 
 def test_mounted_image_dynamics_reduce_to_eq11_without_errors():
-    from linetrack_analysis import kinematics
-    from linetrack_analysis.symbols import omega
+    from linetrack_analysis.symbolic import kinematics
+    from linetrack_analysis.symbolic.symbols import omega
 
-    dyn = R.mounted_image_dynamics().subs(
+    dyn = mounting.mounted_image_dynamics().subs(
         {
             sp.Symbol("d", real=True): 0,
             sp.Symbol("psi", real=True): 0,
@@ -204,7 +241,66 @@ def test_mounted_image_dynamics_reduce_to_eq11_without_errors():
 def test_yaw_error_biases_the_image_equilibrium():
     """With a yaw error, c1 = -tan(psi) at the equilibrium (theta = 0): the image is not driven to 0."""
     psi = 0.1
-    k1, _ = R._mounted_functions()[0](
-        R.yaw_bias(SC, psi), 0.0, 0.0, psi, 0.0, SC.K1, SC.K2, SC.K3, SC.f, SC.h, SC.s
-    )
+    k1, _ = _mounted_measure(0.0, psi, 0.0)((0.0, mounting.yaw_bias(SC, psi), 0.0))
     assert math.isclose(k1, -math.tan(psi), rel_tol=1e-9)
+
+
+def _rotated(sc, angle: float, point=(1.5, -2.0)):
+    """The same pose relative to a line through ``point`` at ``angle``."""
+    x_along, y_rel, th_rel = sc.line_frame_pose
+    ca, sa = math.cos(angle), math.sin(angle)
+    return scenario_from_dict(
+        {
+            "line": {"point": list(point), "angle": angle},
+            "initial": {
+                "x": point[0] + x_along * ca - y_rel * sa,
+                "y": point[1] + x_along * sa + y_rel * ca,
+                "theta": th_rel + angle,
+            },
+        }
+    )
+
+
+def _assert_same_numbers(a, b, path="", rtol=1e-7, atol=1e-9):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _assert_same_numbers(a[k], b[k], f"{path}.{k}", rtol, atol)
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (u, v) in enumerate(zip(a, b, strict=True)):
+            _assert_same_numbers(u, v, f"{path}[{i}]", rtol, atol)
+    elif isinstance(a, float) and isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=rtol, abs_tol=atol), f"{path}: {a} != {b}"
+    else:
+        assert a == b, f"{path}: {a!r} != {b!r}"
+
+
+def test_a_rotated_line_gives_the_same_robustness_figures():
+    """Line coordinates throughout: rotating and shifting the line changes no figure."""
+    cfg = config.config_from_dict(
+        {
+            "kappa": [0.5, 2.0, 2],
+            "yaw_deg": [-5.0, 5.0, 2],
+            "tilt_deg": [-5.0, 5.0, 2],
+            "offset_m": [-0.2, 0.2, 2],
+            "omega_max": [0.2, 1.0, 2],
+            "monte_carlo_draws": 100,
+            "delay_K2": [1.0],
+        }
+    )
+    rotated = _rotated(SC, 2.0)
+    assert rotated.line_angle == 2.0 and rotated.y0 != SC.y0
+    base = robustness.run_all(SC, cfg, image_frames=30).to_json()
+    turned = robustness.run_all(rotated, cfg, image_frames=30).to_json()
+    # the noise study is the sensitive one: it once changed from 0.104 to 0.120 rad
+    assert base["measurement"]["steady_std_theta_rad"] > 0.05
+    _assert_same_numbers(base, turned)
+
+
+def test_robustness_json_is_strict():
+    res = robustness.run_all(
+        SC, config.config_from_dict({"kappa": [0.01, 0.01, 1]}), image_frames=5
+    )
+    text = json.dumps(res.to_json(), allow_nan=False)
+    assert "NaN" not in text and "Infinity" not in text

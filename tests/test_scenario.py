@@ -8,7 +8,7 @@ import warnings
 import pytest
 
 from linetrack_analysis.cli import main
-from linetrack_analysis.scenario import (
+from linetrack_analysis.numeric.scenario import (
     SCHEMA,
     ScenarioError,
     ScenarioWarning,
@@ -141,7 +141,7 @@ def test_partial_file_takes_the_rest_from_the_paper(tmp_path):
 
 
 def test_every_schema_key_is_documented_in_the_readme():
-    from linetrack_analysis.environment import ROOT
+    from conftest import ROOT
 
     readme = (ROOT / "README.md").read_text()
     for table, keys in SCHEMA.items():

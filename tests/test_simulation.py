@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from linetrack_analysis import simulation as S
 from linetrack_analysis.cli import main
-from linetrack_analysis.paper import printed
-from linetrack_analysis.scenario import paper_scenario, scenario_from_dict
-from linetrack_analysis.symbols import f, h, theta, y
+from linetrack_analysis.numeric import simulation as S
+from linetrack_analysis.numeric.scenario import paper_scenario, scenario_from_dict
+from linetrack_analysis.paper.forms import printed
+from linetrack_analysis.symbolic.symbols import f, h, theta, y
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def test_agreement_improves_with_tighter_tolerance():
 
 
 def test_lyapunov_function_never_increases(paper_run):
-    ok, rise = paper_run.summary()["V_monotone"], paper_run.summary()["V_max_increase"]
+    ok, rise = paper_run.summary().V_monotone, paper_run.summary().V_max_increase
     assert ok and rise <= 1e-9 * paper_run.V[0]
     assert paper_run.V[-1] < 1e-6 * paper_run.V[0]
 
@@ -96,14 +96,14 @@ def test_zero_speed_turns_on_the_spot_and_keeps_the_offset():
     np.testing.assert_allclose(run.y, sc.y0, atol=1e-12)
     assert abs(run.c1[-1]) < 1e-4 * abs(run.c1[0])
     assert math.isclose(run.c3[-1], -sc.f * sc.y0 / sc.h, rel_tol=1e-6)
-    assert run.summary()["converged"] is False
+    assert run.summary().converged is False
 
 
 def test_integration_failure_keeps_the_valid_part():
     x = ca.SX.sym("x", 1)
     blowup = ca.Function("blowup", [x, ca.SX.sym("p", 1)], [x**2])  # x(t) = 1/(1 - t)
     t = np.linspace(0, 2, 201)
-    out, status, message = S._integrate(blowup, np.array([1.0]), [[0.0]], t, 1e-8, 1e-10)
+    out, status, message = S.integrate(blowup, np.array([1.0]), [[0.0]], t, 1e-8, 1e-10)
     assert status == "integration_failed" and "t =" in message
     assert 0 < out.shape[1] < t.size and np.isfinite(out).all()
     assert out[0, -1] > 1.0
@@ -114,10 +114,10 @@ def test_domain_exit_is_detected():
     rel = np.linspace(0, 1.7, n)
     c = np.vstack([-np.tan(np.clip(rel, -1.5707, 1.5707)), np.zeros(n)])
     states = np.ones((5, n))
-    end = S._domain_end(rel, c, states)
+    end = S.domain_end(rel, c, states)
     assert 0 < end < n and abs(rel[end - 1]) < math.pi / 2 <= abs(rel[end]) + S.DOMAIN_MARGIN
     states[2, 3] = np.nan
-    assert S._domain_end(np.zeros(n), np.zeros((2, n)), states) == 3
+    assert S.domain_end(np.zeros(n), np.zeros((2, n)), states) == 3
 
 
 def test_cli_simulate_writes_csv_json_figures(tmp_path, capsys):

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from linetrack_analysis import sweep
 from linetrack_analysis.cli import main
-from linetrack_analysis.scenario import paper_scenario
+from linetrack_analysis.numeric import sweep
+from linetrack_analysis.numeric.scenario import paper_scenario
 
 SMALL = {
     "K1": {"values": [0.05, 0.1, 0.2]},
@@ -84,7 +84,7 @@ def test_linear_closed_forms_agree_with_python_control(small):
 def test_linear_overshoot_against_python_control_response(small):
     import control as ct
 
-    from linetrack_analysis import linearization
+    from linetrack_analysis.numeric import linearization
 
     r = small.rows
     i = int(np.nanargmax(r["linear_overshoot_c1"]))
@@ -92,7 +92,7 @@ def test_linear_overshoot_against_python_control_response(small):
     q = linearization.batch_linear_quantities(params)
     sys = ct.ss(q["A"][0], np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)))
     t = np.linspace(0, 20, 2001)
-    from linetrack_analysis.simulation import initial_coefficients
+    from linetrack_analysis.numeric.simulation import initial_coefficients
 
     resp = ct.initial_response(sys, T=t, X0=list(initial_coefficients(paper_scenario())))
     z = resp.outputs[0]
@@ -102,12 +102,12 @@ def test_linear_overshoot_against_python_control_response(small):
 
 def test_small_sweep_end_to_end(small):
     s = small.summary()
-    assert s["closed_loops"] == 3 * 4 * 2 * 1  # one initial pose: the scenario's
-    assert s["validation"]["max_abs_error"] < 1e-6
-    assert s["paper"]["K2"] == 3.0 and s["paper"]["converged"]
-    if s["best"] is not None:
-        assert s["best"]["overshoot_y"] <= small.grid.overshoot_tol
-        assert s["best"]["peak_omega"] <= small.grid.omega_max
+    assert s.closed_loops == 3 * 4 * 2 * 1  # one initial pose: the scenario's
+    assert s.validation.max_abs_error < 1e-6
+    assert s.paper.K2 == 3.0 and s.paper.converged
+    if s.best is not None:
+        assert s.best.overshoot_y <= small.grid.overshoot_tol
+        assert s.best.peak_omega <= small.grid.omega_max
     # the disagreement flag is what the two overshoots say
     r = small.rows
     tol = small.grid.overshoot_tol
@@ -135,4 +135,5 @@ def test_cli_small_sweep_writes_csv_and_plots(tmp_path, capsys):
 def test_estimate_scales_with_the_grid():
     small_g = sweep.grid_from_dict(SMALL)
     est = sweep.estimate(small_g, loops_per_second=1000.0)
-    assert est["loops"] == 24 and math.isclose(est["seconds"], 0.024)
+    assert est.loops == 24 and math.isclose(est.seconds, 0.024)
+    assert sweep.estimate(small_g).seconds is None  # undefined without a rate

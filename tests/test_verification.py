@@ -12,9 +12,21 @@ from hypothesis import given
 from hypothesis import strategies as st
 from sympy.parsing.sympy_parser import parse_expr
 
-from linetrack_analysis import paper
-from linetrack_analysis.symbols import K2, as_paper_symbols, c1, c3, f, h, omega, theta, u3, v3, y
-from linetrack_analysis.verification import compare, derivations, residual, sample_point
+from linetrack_analysis.paper import forms as paper
+from linetrack_analysis.paper.verification import compare, derivations, residual, sample_point
+from linetrack_analysis.symbolic.symbols import (
+    K2,
+    as_paper_symbols,
+    c1,
+    c3,
+    f,
+    h,
+    omega,
+    theta,
+    u3,
+    v3,
+    y,
+)
 
 
 def test_registry_covers_eqs_1_to_16():

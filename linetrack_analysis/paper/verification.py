@@ -34,9 +34,9 @@ from typing import Any
 
 import sympy as sp
 
-from . import geometry, interaction, kinematics, kurashiki, lyapunov, paper
-from .regions import region_condition, sign_regions, vanishes_identically
-from .symbols import (
+from ..symbolic import geometry, interaction, kinematics, kurashiki, lyapunov
+from ..symbolic.regions import region_condition, sign_regions, vanishes_identically
+from ..symbolic.symbols import (
     K1,
     K2,
     K3,
@@ -72,6 +72,7 @@ from .symbols import (
     x,
     y,
 )
+from . import forms as paper
 
 __all__ = [
     "DOMAIN",
@@ -350,7 +351,7 @@ class Comparison:
     note: str
 
     def to_json(self) -> dict[str, Any]:
-        """The JSON object of ``linetrack check --json`` for this equation.
+        """The JSON object of ``linetrack check --json`` for this equation (one of Eqs. 1-16).
 
         Returns
         -------
@@ -626,7 +627,7 @@ class VerificationReport:
         )
 
     def to_json(self) -> dict[str, Any]:
-        """The object printed by ``linetrack check --json``.
+        """The object printed by ``linetrack check --json`` (verdicts on Eqs. 1-16).
 
         Returns
         -------
@@ -725,6 +726,12 @@ def verify() -> VerificationReport:
     -------
     VerificationReport
         The verdicts, the consistency checks and the findings.
+
+    Examples
+    --------
+    >>> report = verify()
+    >>> report.consistent, [(c.id, c.verdict) for c in report.comparisons if c.id in ("7", "13")]
+    (True, [('7', 'differs'), ('13', 'typo')])
     """
     comparisons = []
     for eq in paper.PRINTED:

@@ -42,15 +42,23 @@ from typing import Any
 
 import numpy as np
 
-from . import batch, linearization, metrics, simulation
+from ..defaults import get_default
+from ..records import Record
+from . import batch, closed_loop, linearization, metrics, simulation
 from .scenario import Scenario
 
 __all__ = [
+    "AXES",
     "CSV_COLUMNS",
     "GRID_SCHEMA",
+    "GainPoint",
     "Grid",
     "GridError",
+    "SweepEstimate",
     "SweepResult",
+    "SweepSummary",
+    "SweepTiming",
+    "Validation",
     "check_linear_against_control",
     "default_grid",
     "estimate",
@@ -109,13 +117,13 @@ class Grid:
 
     axes: dict[str, np.ndarray]
     poses: list[tuple[float, float]]
-    omega_max: float = 1.0
-    overshoot_tol: float = 1e-3
-    max_memory_mb: float = 2048.0
-    rtol: float = 1e-8
-    atol: float = 5e-10
-    validate: int = 40
-    chunk: int = 20000
+    omega_max: float = field(default_factory=lambda: float(get_default("sweep.omega_max")))
+    overshoot_tol: float = field(default_factory=lambda: float(get_default("sweep.overshoot_tol")))
+    max_memory_mb: float = field(default_factory=lambda: float(get_default("sweep.max_memory_mb")))
+    rtol: float = field(default_factory=lambda: float(get_default("batch.rtol")))
+    atol: float = field(default_factory=lambda: float(get_default("batch.atol")))
+    validate: int = field(default_factory=lambda: int(get_default("sweep.validate")))
+    chunk: int = field(default_factory=lambda: int(get_default("sweep.chunk")))
 
     @property
     def n_points(self) -> int:
@@ -224,13 +232,13 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
     grid = Grid(
         axes=axes,
         poses=poses,
-        omega_max=float(lim.get("omega_max", 1.0)),
-        overshoot_tol=float(lim.get("overshoot_tol", 1e-3)),
-        max_memory_mb=float(lim.get("max_memory_mb", 2048.0)),
-        rtol=float(integ.get("rtol", 1e-8)),
-        atol=float(integ.get("atol", 5e-10)),
-        validate=int(integ.get("validate", 40)),
-        chunk=int(integ.get("chunk", 20000)),
+        omega_max=float(get_default("sweep.omega_max", lim.get("omega_max"))),
+        overshoot_tol=float(get_default("sweep.overshoot_tol", lim.get("overshoot_tol"))),
+        max_memory_mb=float(get_default("sweep.max_memory_mb", lim.get("max_memory_mb"))),
+        rtol=float(get_default("batch.rtol", integ.get("rtol"))),
+        atol=float(get_default("batch.atol", integ.get("atol"))),
+        validate=int(get_default("sweep.validate", integ.get("validate"))),
+        chunk=int(get_default("sweep.chunk", integ.get("chunk"))),
     )
     for key, val in (
         ("limits.omega_max", grid.omega_max),
@@ -245,7 +253,7 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
     if grid.validate < 0:
         raise GridError(f"integration.validate = {grid.validate!r}: must be >= 0")
     n_loops = grid.n_points * max(1, len(poses))
-    mem = estimate(grid)["memory_mb"]
+    mem = estimate(grid).memory_mb
     if mem > grid.max_memory_mb:
         raise GridError(
             f"limits.max_memory_mb = {grid.max_memory_mb!r}: the grid needs about {mem:.0f} MB "
@@ -296,7 +304,26 @@ def load_grid(path: str | Path | None) -> Grid:
     return grid_from_dict(data)
 
 
-def estimate(grid: Grid, loops_per_second: float | None = None) -> dict[str, float]:
+@dataclass(frozen=True)
+class SweepEstimate(Record):
+    """What a sweep will cost, from the grid's numbers alone (no equation).
+
+    Attributes
+    ----------
+    loops : int
+        Closed loops (grid points times initial poses).
+    memory_mb : float
+        Results plus one chunk's buffers [MiB].
+    seconds : float or None
+        Wall time at a given rate; None without one.
+    """
+
+    loops: int
+    memory_mb: float
+    seconds: float | None
+
+
+def estimate(grid: Grid, loops_per_second: float | None = None) -> SweepEstimate:
     """Memory and time a sweep will need (no equation).
 
     Parameters
@@ -308,16 +335,144 @@ def estimate(grid: Grid, loops_per_second: float | None = None) -> dict[str, flo
 
     Returns
     -------
-    dict
-        ``loops``, ``memory_mb`` (results plus one chunk's buffers) and
-        ``seconds`` (NaN without a rate).
+    SweepEstimate
+        ``loops``, ``memory_mb`` and ``seconds`` (None without a rate).
+
+    Examples
+    --------
+    >>> est = estimate(default_grid(), loops_per_second=1000.0)
+    >>> est.loops, est.seconds
+    (4840, 4.84)
     """
     n = grid.n_points * max(1, len(grid.poses))
     chunk = min(grid.chunk, n)
-    lin_buffer = chunk * 2 * 2001 * 16 * 2  # the linear response of one chunk (complex)
+    # the linear free response of one chunk: complex, 2 states, both transition terms
+    lin_buffer = chunk * 2 * get_default("sweep.linear_samples") * 16 * 2
     mem = (n * _BYTES_PER_LOOP + lin_buffer) / 2**20
-    sec = n / loops_per_second if loops_per_second else float("nan")
-    return {"loops": float(n), "memory_mb": mem, "seconds": sec}
+    return SweepEstimate(
+        loops=int(n), memory_mb=mem, seconds=n / loops_per_second if loops_per_second else None
+    )
+
+
+@dataclass(frozen=True)
+class GainPoint(Record):
+    """One point of the grid over all its initial poses (Eqs. 11 + 14, linear and nonlinear).
+
+    Attributes
+    ----------
+    K1, K2, K3, s : float
+        Gains and speed.
+    zeta, omega_n, slowest_pole : float or None
+        Linear damping ratio, natural frequency, largest real part of the poles.
+    damping : str
+        The damping class.
+    settling_time : float or None
+        The slowest settling over the initial poses; None if any did not settle.
+    overshoot_y, overshoot_theta : float or None
+        The largest overshoots over the initial poses.
+    peak_omega : float
+        The largest peak ``|omega|`` [rad/s].
+    converged : bool
+        Converged from every initial pose.
+    """
+
+    K1: float
+    K2: float
+    K3: float
+    s: float
+    zeta: float | None
+    omega_n: float | None
+    slowest_pole: float | None
+    damping: str
+    settling_time: float | None
+    overshoot_y: float | None
+    overshoot_theta: float | None
+    peak_omega: float
+    converged: bool
+
+
+@dataclass(frozen=True)
+class Validation(Record):
+    """The batch simulator against the tight reference on a sample of the grid (Eqs. 11 + 14).
+
+    Attributes
+    ----------
+    sample : int
+        Loops compared.
+    includes : tuple of str
+        The corners always in the sample.
+    reference : str
+        The reference integrator and its tolerances.
+    max_abs_error : float
+        Largest ``|c_batch - c_reference|``.
+    worst_point : dict
+        ``K1, K2, K3, s`` of the worst loop.
+    reference_ok : bool
+        Every reference run succeeded.
+    """
+
+    sample: int
+    includes: tuple[str, ...]
+    reference: str
+    max_abs_error: float
+    worst_point: dict[str, float]
+    reference_ok: bool
+
+
+@dataclass(frozen=True)
+class SweepTiming(Record):
+    """Seconds per stage of a sweep, and the batch simulator's rate.
+
+    Attributes
+    ----------
+    compile_seconds, linear_seconds, nonlinear_seconds, validation_seconds, total_seconds : float
+        Wall time of each stage.
+    nonlinear_loops_per_second : float or None
+        Closed loops per second of the batch simulator.
+    """
+
+    compile_seconds: float
+    linear_seconds: float
+    nonlinear_seconds: float
+    validation_seconds: float
+    total_seconds: float
+    nonlinear_loops_per_second: float | None
+
+
+@dataclass(frozen=True)
+class SweepSummary(Record):
+    """What a sweep found: the summary ``linetrack sweep`` prints (Eqs. 11 + 14 over the gains).
+
+    Attributes
+    ----------
+    scenario : str
+        The scenario's name.
+    grid_points, closed_loops, converged, disagreements, linear_underdamped : int
+        Counts.
+    criterion : str
+        What "best" means.
+    best, best_at_scenario_speed : GainPoint or None
+        The best grid point overall and at the scenario's speed; None if none qualifies.
+    paper : GainPoint
+        The same figures at the scenario's own gains.
+    validation : Validation
+        The batch simulator against the reference.
+    timing : SweepTiming
+        Seconds per stage.
+    """
+
+    scenario: str
+    grid_points: int
+    closed_loops: int
+    converged: int
+    disagreements: int
+    linear_underdamped: int
+    criterion: str
+    best: GainPoint | None
+    best_at_scenario_speed: GainPoint | None
+    paper: GainPoint
+    validation: Validation
+    timing: SweepTiming
 
 
 @dataclass
@@ -328,13 +483,15 @@ class SweepResult:
     ----------
     rows : dict of numpy.ndarray
         One array per :data:`CSV_COLUMNS` entry.
-    best : dict or None
+    best : GainPoint or None
         The best grid point by the documented criterion, or None.
-    paper : dict
+    best_at_scenario_speed : GainPoint or None
+        The same among the points at the scenario's speed.
+    paper : GainPoint
         The same figures at the scenario's own gains.
-    validation : dict
+    validation : Validation
         Batch simulator against the reference: sample size, max error.
-    timing : dict
+    timing : SweepTiming
         Seconds per stage, loops per second.
     grid : Grid
         The grid.
@@ -343,45 +500,45 @@ class SweepResult:
     """
 
     rows: dict[str, np.ndarray]
-    best: dict[str, Any] | None
-    paper: dict[str, Any]
-    validation: dict[str, Any]
-    timing: dict[str, float]
+    best: GainPoint | None
+    best_at_scenario_speed: GainPoint | None
+    paper: GainPoint
+    validation: Validation
+    timing: SweepTiming
     grid: Grid
     scenario: Scenario
-    extras: dict[str, Any] = field(default_factory=dict)
 
-    def summary(self) -> dict[str, Any]:
-        """A JSON-ready summary of the sweep of Eqs. (11) + (14) over the gains.
+    def summary(self) -> SweepSummary:
+        """What the sweep of Eqs. (11) + (14) over the gains found.
 
         Returns
         -------
-        dict
+        SweepSummary
             Counts, the best gains against the paper's, validation, timing.
         """
         r = self.rows
-        return {
-            "scenario": self.scenario.name,
-            "grid_points": self.grid.n_points,
-            "closed_loops": int(r["K1"].size),
-            "converged": int(np.sum(r["converged"])),
-            "disagreements": int(np.sum(r["disagree"])),
-            "linear_underdamped": int(np.sum(r["damping"] == "underdamped")),
-            "criterion": (
+        return SweepSummary(
+            scenario=self.scenario.name,
+            grid_points=self.grid.n_points,
+            closed_loops=int(r["K1"].size),
+            converged=int(np.sum(r["converged"])),
+            disagreements=int(np.sum(r["disagree"])),
+            linear_underdamped=int(np.sum(r["damping"] == "underdamped")),
+            criterion=(
                 f"fastest settling with overshoot_y <= {self.grid.overshoot_tol:g} and "
                 f"peak |omega| <= {self.grid.omega_max:g} rad/s, converged from every initial pose"
             ),
-            "best": self.best,
-            "best_at_scenario_speed": self.extras.get("best_at_scenario_speed"),
-            "paper": self.paper,
-            "validation": self.validation,
-            "timing": self.timing,
-        }
+            best=self.best,
+            best_at_scenario_speed=self.best_at_scenario_speed,
+            paper=self.paper,
+            validation=self.validation,
+            timing=self.timing,
+        )
 
 
 def _c0_list(grid: Grid, scenario: Scenario) -> list[tuple[float, float]]:
     poses = grid.poses or [tuple(reversed(scenario.relative_pose))]
-    return [simulation.coefficients_of_pose(yv, th, scenario.f, scenario.h) for yv, th in poses]
+    return [closed_loop.coefficients_of_pose(yv, th, scenario.f, scenario.h) for yv, th in poses]
 
 
 def _linear_metrics(
@@ -390,20 +547,11 @@ def _linear_metrics(
     q = linearization.batch_linear_quantities(params)
     resp = linearization.free_response(params, c0, t)
     zeta = q["zeta"]
-    damping = np.where(
-        np.isnan(zeta),
-        "marginal",
-        np.where(
-            np.abs(zeta - 1) <= 1e-9,
-            "critically damped",
-            np.where(zeta > 1, "overdamped", "underdamped"),
-        ),
-    )
     return {
         "zeta": zeta,
         "omega_n": q["omega_n"],
         "slowest_pole": q["slowest_pole"],
-        "damping": damping,
+        "damping": linearization.damping_classes(zeta),
         "linear_overshoot_c1": metrics.overshoot_batch(resp[:, 0, :]),
         "linear_overshoot_c3": metrics.overshoot_batch(resp[:, 1, :]),
         "linear_settling_time": metrics.settling_time_batch(t, resp, fraction),
@@ -415,18 +563,18 @@ def _nonlinear_metrics(
 ) -> dict[str, np.ndarray]:
     col = res.column
     status = col("status").astype(int)
-    settle = col("settling_time")
+    settle = col("settling_time")  # NaN where not settled
     with np.errstate(divide="ignore", invalid="ignore"):
         os_c1 = np.where(c0[:, 0] != 0, col("cross_c1") / np.abs(c0[:, 0]), np.nan)
         os_c3 = np.where(c0[:, 1] != 0, col("cross_c3") / np.abs(c0[:, 1]), np.nan)
         theta0 = np.arctan(np.abs(c0[:, 0]))
         os_theta = np.where(theta0 != 0, np.arctan(col("cross_c1")) / theta0, np.nan)
-        y0 = -c0[:, 1] * scenario.h / (scenario.f * np.sqrt(1 + c0[:, 0] ** 2))
+        y0 = closed_loop.lateral_offset(c0[:, 0], c0[:, 1], scenario.f, scenario.h)
         os_y = np.where(y0 != 0, col("cross_y") / np.abs(y0), np.nan)
     return {
-        "status": np.array([batch.STATUS[s] for s in status]),
-        "converged": (status == 0) & (settle >= 0),
-        "settling_time": np.where(settle >= 0, settle, np.nan),
+        "status": np.array([str(batch.STATUS[s]) for s in status]),
+        "converged": (status == 0) & np.isfinite(settle),
+        "settling_time": settle,
         "overshoot_c1": os_c1,
         "overshoot_c3": os_c3,
         "overshoot_theta": os_theta,
@@ -444,8 +592,8 @@ def _corners(grid: Grid) -> np.ndarray:
 
 def _validate(
     grid: Grid, scenario: Scenario, points: np.ndarray, c0s: list[tuple[float, float]]
-) -> dict[str, Any]:
-    rng = np.random.default_rng(20261214)
+) -> Validation:
+    rng = np.random.default_rng(get_default("sweep.validation_seed"))
     n = min(grid.validate, len(points))
     idx = rng.choice(len(points), size=n, replace=False) if n else np.zeros(0, dtype=int)
     sample = np.vstack([_corners(grid), points[idx]]) if n else _corners(grid)
@@ -460,24 +608,25 @@ def _validate(
         ]
     )
     c0 = np.tile(np.array(c0s[0]), (len(sample), 1))
-    t = np.linspace(0.0, scenario.horizon, 401)
+    t = np.linspace(0.0, scenario.horizon, get_default("sweep.validation_samples"))
     fast = batch.simulate_batch(
         params, c0, scenario.horizon, t_out=t, rtol=grid.rtol, atol=grid.atol
     )
-    ref, statuses = simulation.reference_image_trajectories(params, c0, t)
+    rtol, atol = get_default("reference.rtol"), get_default("reference.atol")
+    ref, statuses = simulation.reference_image_trajectories(params, c0, t, rtol=rtol, atol=atol)
     err = np.abs(fast.trajectories - ref).max(axis=(1, 2))
     worst = int(np.nanargmax(err))
-    return {
-        "sample": len(sample),
-        "includes": [
+    return Validation(
+        sample=len(sample),
+        includes=(
             "stiffest corner (K1 min, K2 max, K3 min, s min)",
             "least damped corner (K1 min, K2 min, K3 max, s max)",
-        ],
-        "reference": "CVODES, rtol 1e-12, atol 1e-14",
-        "max_abs_error": float(np.nanmax(err)),
-        "worst_point": dict(zip(AXES, map(float, sample[worst]), strict=True)),
-        "reference_ok": all(s == "ok" for s in statuses),
-    }
+        ),
+        reference=f"CVODES, rtol {rtol:g}, atol {atol:g}",
+        max_abs_error=float(np.nanmax(err)),
+        worst_point=dict(zip(AXES, map(float, sample[worst]), strict=True)),
+        reference_ok=all(s == "ok" for s in statuses),
+    )
 
 
 def run_sweep(
@@ -502,6 +651,15 @@ def run_sweep(
     -------
     SweepResult
         Rows, best gains, the paper's figures, validation and timing.
+
+    Examples
+    --------
+    >>> from linetrack_analysis.numeric.scenario import paper_scenario
+    >>> axes = {"K1": {"values": [0.1]}, "K2": {"values": [1.0, 3.0]}, "K3": {"values": [10.0]}}
+    >>> grid = grid_from_dict({**axes, "s": {"values": [0.5]}, "integration": {"validate": 0}})
+    >>> best = run_sweep(grid, paper_scenario()).summary().best
+    >>> best.K2, round(best.settling_time, 2)
+    (3.0, 7.31)
     """
     t_start = time.perf_counter()
     t0 = time.perf_counter()
@@ -519,7 +677,7 @@ def run_sweep(
     params = np.column_stack(
         [pts[:, 0], pts[:, 1], pts[:, 2], np.full(n, scenario.f), np.full(n, scenario.h), pts[:, 3]]
     )
-    t_lin = np.linspace(0.0, scenario.horizon, 2001)
+    t_lin = np.linspace(0.0, scenario.horizon, get_default("sweep.linear_samples"))
     cols: dict[str, list[np.ndarray]] = {}
     t_lin_s = t_nl_s = 0.0
     for lo in range(0, n, grid.chunk):
@@ -557,46 +715,52 @@ def run_sweep(
         _best({k: v[same] for k, v in rows.items()}, grid, n_ic) if same.any() else None
     )
     paper = _paper_point(scenario, grid, c0s)
-    timing = {
-        "compile_seconds": t_compile,
-        "linear_seconds": t_lin_s,
-        "nonlinear_seconds": t_nl_s,
-        "validation_seconds": t_val,
-        "total_seconds": time.perf_counter() - t_start,
-        "nonlinear_loops_per_second": n / t_nl_s if t_nl_s > 0 else float("nan"),
-    }
+    timing = SweepTiming(
+        compile_seconds=t_compile,
+        linear_seconds=t_lin_s,
+        nonlinear_seconds=t_nl_s,
+        validation_seconds=t_val,
+        total_seconds=time.perf_counter() - t_start,
+        nonlinear_loops_per_second=n / t_nl_s if t_nl_s > 0 else None,
+    )
     return SweepResult(
         rows={k: rows[k] for k in CSV_COLUMNS},
         best=best,
+        best_at_scenario_speed=best_same_speed,
         paper=paper,
         validation=validation,
         timing=timing,
         grid=grid,
         scenario=scenario,
-        extras={"best_at_scenario_speed": best_same_speed},
     )
 
 
-def _point_record(rows: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
-    def f(v: Any) -> Any:
-        v = v.item() if hasattr(v, "item") else v
-        return None if isinstance(v, float) and not math.isfinite(v) else v
+def _point_record(rows: dict[str, np.ndarray], mask: np.ndarray) -> GainPoint:
+    def num(v: Any) -> float | None:
+        v = float(v)
+        return v if math.isfinite(v) else None
 
     i = int(np.nonzero(mask)[0][0])
-    rec = {
-        k: f(rows[k][i])
-        for k in ("K1", "K2", "K3", "s", "zeta", "omega_n", "slowest_pole", "damping")
-    }
     sub = {k: rows[k][mask] for k in rows}
-    rec["settling_time"] = f(np.max(sub["settling_time"])) if np.all(sub["converged"]) else None
-    rec["overshoot_y"] = f(np.nanmax(sub["overshoot_y"]))
-    rec["overshoot_theta"] = f(np.nanmax(sub["overshoot_theta"]))
-    rec["peak_omega"] = f(np.max(sub["peak_omega"]))
-    rec["converged"] = bool(np.all(sub["converged"]))
-    return rec
+    converged = bool(np.all(sub["converged"]))
+    return GainPoint(
+        K1=float(rows["K1"][i]),
+        K2=float(rows["K2"][i]),
+        K3=float(rows["K3"][i]),
+        s=float(rows["s"][i]),
+        zeta=num(rows["zeta"][i]),
+        omega_n=num(rows["omega_n"][i]),
+        slowest_pole=num(rows["slowest_pole"][i]),
+        damping=str(rows["damping"][i]),
+        settling_time=num(np.max(sub["settling_time"])) if converged else None,
+        overshoot_y=num(np.nanmax(sub["overshoot_y"])),
+        overshoot_theta=num(np.nanmax(sub["overshoot_theta"])),
+        peak_omega=float(np.max(sub["peak_omega"])),
+        converged=converged,
+    )
 
 
-def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> dict[str, Any] | None:
+def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> GainPoint | None:
     n_pts = rows["K1"].size // n_ic
     settle = rows["settling_time"].reshape(n_pts, n_ic)
     ok = rows["converged"].reshape(n_pts, n_ic).all(axis=1)
@@ -615,13 +779,13 @@ def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> dict[str, Any] 
     return _point_record(rows, mask)
 
 
-def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]]) -> dict[str, Any]:
+def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]]) -> GainPoint:
     """The sweep's figures at the scenario's own gains and speed."""
     c0 = np.array(c0s)
     params = np.tile(
         [scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s], (len(c0), 1)
     )
-    t_lin = np.linspace(0.0, scenario.horizon, 2001)
+    t_lin = np.linspace(0.0, scenario.horizon, get_default("sweep.linear_samples"))
     res = batch.simulate_batch(
         params,
         c0,
@@ -667,7 +831,7 @@ def check_linear_against_control(result: SweepResult, sample: int = 20, seed: in
     r = result.rows
     idx = rng.choice(r["K1"].size, size=min(sample, r["K1"].size), replace=False)
     sc = result.scenario
-    t = np.linspace(0.0, sc.horizon, 401)
+    t = np.linspace(0.0, sc.horizon, get_default("sweep.validation_samples"))
     worst = 0.0
     c0s = _c0_list(result.grid, sc)
     for i in idx:
@@ -706,7 +870,7 @@ def write_csv(result: SweepResult, path: Path) -> None:
     path : pathlib.Path
         The file.
     """
-    from .files import atomic_write
+    from ..files import atomic_write
 
     def cell(v: Any) -> str:
         if isinstance(v, (bool, np.bool_)):

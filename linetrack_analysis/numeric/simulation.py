@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -28,16 +27,24 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
-from . import casadi_model, geometry, kinematics, metrics
-from .files import atomic_write
+from ..files import atomic_write
+from ..records import Record
+from ..symbolic import kinematics
+from ..symbolic.symbols import c1, c3, f, h, theta, y
+from . import casadi_model, closed_loop, metrics
 from .scenario import Scenario
-from .symbols import c1, c3, f, h, theta, y
+from .status import Status
 
 __all__ = [
     "DOMAIN_MARGIN",
     "STATUSES",
+    "FinalState",
+    "InitialState",
+    "Overshoots",
+    "Peaks",
     "SimulationResult",
-    "coefficients_of_pose",
+    "SimulationSummary",
+    "domain_end",
     "initial_coefficients",
     "reference_image_trajectories",
     "simulate",
@@ -48,35 +55,8 @@ __all__ = [
 #: The model's domain is |theta| < pi/2 - DOMAIN_MARGIN (|c1| < cot(DOMAIN_MARGIN)).
 DOMAIN_MARGIN = 1e-6
 #: Possible values of :attr:`SimulationResult.status`.
-STATUSES = ("ok", "left_domain", "integration_failed")
+STATUSES = (Status.OK, Status.LEFT_DOMAIN, Status.INTEGRATION_FAILED)
 CSV_COLUMNS = ("t", "x", "y", "theta", "c1", "c3", "omega", "V")
-
-
-@cache
-def _coefficients_of_pose():
-    k1, k3 = geometry.normalised_line()
-    return sp.lambdify((y, theta, f, h), [k1, k3], "math")
-
-
-def coefficients_of_pose(
-    y_rel: float, theta_rel: float, f_: float, h_: float
-) -> tuple[float, float]:
-    """The image coefficients ``(c1, c3)`` of a pose relative to the line (Eqs. 3, 5).
-
-    Parameters
-    ----------
-    y_rel, theta_rel : float
-        Signed distance from the line and heading relative to it.
-    f_, h_ : float
-        Focal length and camera height.
-
-    Returns
-    -------
-    tuple of float
-        ``(c1, c3)`` from the derived projection.
-    """
-    k1, k3 = _coefficients_of_pose()(y_rel, theta_rel, f_, h_)
-    return float(k1), float(k3)
 
 
 def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
@@ -93,7 +73,7 @@ def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
         ``(c1, c3)`` of the projection at the pose relative to the line.
     """
     rel_theta, rel_y = scenario.relative_pose
-    return coefficients_of_pose(rel_y, rel_theta, scenario.f, scenario.h)
+    return closed_loop.coefficients_of_pose(rel_y, rel_theta, scenario.f, scenario.h)
 
 
 def state_for_coefficients(
@@ -121,10 +101,30 @@ def state_for_coefficients(
     }
 
 
-def _integrate(
+def integrate(
     fn: ca.Function, x0: np.ndarray, extra: list[Any], t: np.ndarray, rtol: float, atol: float
-) -> tuple[np.ndarray, str, str]:
-    """CVODES over the grid ``t``; on failure, chunk the grid to keep what succeeded."""
+) -> tuple[np.ndarray, Status, str]:
+    """CVODES over the grid ``t``; on a failure, what succeeded before it (Eqs. 10, 11, 14 integrated).
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        ``fn(x, *extra) -> (rate, ...)``: the first output is the state's rate.
+    x0 : numpy.ndarray
+        Initial state.
+    extra : list
+        The parameter vectors after the state, in ``fn``'s order.
+    t : numpy.ndarray
+        Output times, starting at the initial time.
+    rtol, atol : float
+        CVODES tolerances.
+
+    Returns
+    -------
+    tuple
+        ``(states (n_x, n_t'), status, message)``; on a failure the grid is
+        integrated in chunks and the states end at the last chunk that succeeded.
+    """
     n = x0.size
     xs = ca.SX.sym("x", n)
     ps = [ca.SX.sym(f"p{i}", len(e)) for i, e in enumerate(extra)]
@@ -145,7 +145,7 @@ def _integrate(
         return np.asarray(integ(x0=start, p=pvec)["xf"].full(), dtype=float)
 
     try:
-        return run(x0, t), "ok", ""
+        return run(x0, t), Status.OK, ""
     except RuntimeError:
         pass
     out = [x0.reshape(n, 1)]
@@ -159,12 +159,12 @@ def _integrate(
             msg = str(exc).splitlines()[-1] if str(exc) else "CVODES failed"
             return (
                 np.hstack(out),
-                "integration_failed",
+                Status.INTEGRATION_FAILED,
                 f"integration failed after t = {t[i]:.6g}: {msg}",
             )
         out.append(part[:, 1:])
         i += grid.size - 1
-    return np.hstack(out), "ok", ""
+    return np.hstack(out), Status.OK, ""
 
 
 def reference_image_trajectories(
@@ -195,7 +195,7 @@ def reference_image_trajectories(
     statuses = []
     fn = casadi_model.image_closed_loop()
     for i in range(params.shape[0]):
-        traj, status, message = _integrate(
+        traj, status, message = integrate(
             fn, np.asarray(c0[i], dtype=float), [params[i]], t, rtol, atol
         )
         out[i, : traj.shape[1], :] = traj.T
@@ -223,7 +223,7 @@ class SimulationResult:
         The Lyapunov function, Eq. (12).
     image_c : numpy.ndarray
         ``(2, n)``: the image model's own ``(c1, c3)`` (Eq. 11).
-    status : str
+    status : Status
         One of :data:`STATUSES`.
     message : str
         Why the record ended early, if it did.
@@ -239,7 +239,7 @@ class SimulationResult:
     omega: np.ndarray
     V: np.ndarray
     image_c: np.ndarray
-    status: str
+    status: Status
     message: str
 
     @property
@@ -250,22 +250,18 @@ class SimulationResult:
     @property
     def relative_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Heading and signed distance relative to the line: the paper's ``(theta, y)``."""
-        px, py = self.scenario.line_point
-        a = self.scenario.line_angle
-        dist = -(self.x - px) * math.sin(a) + (self.y - py) * math.cos(a)
-        rel = np.remainder(self.theta - a + np.pi, 2 * np.pi) - np.pi
+        _, dist, rel = self.scenario.to_line_frame(self.x, self.y, self.theta)
         return rel, dist
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> SimulationSummary:
         """The run in numbers (definitions in :mod:`.metrics`), for Eqs. (10)-(15).
 
         Returns
         -------
-        dict
-            ``status``, ``final`` state, ``settling_time`` and its band,
-            ``converged``, ``peak`` and ``overshoot`` of c1, c3, y, theta
-            (pose relative to the line), peak ``|omega|``, whether V decreased
-            monotonically, and the image/world agreement. JSON-ready: no NaN.
+        SimulationSummary
+            Status, final state, settling, peaks and overshoots (pose relative
+            to the line), peak ``|omega|``, whether V decreased monotonically,
+            and the image/world agreement.
         """
         sc = self.scenario
         rel_theta, rel_y = self.relative_pose
@@ -273,36 +269,179 @@ class SimulationResult:
         settle = metrics.settling_time(self.t, np.vstack([self.c1, self.c3]), sc.settle_fraction)
         ok_v, rise = metrics.monotone_nonincreasing(self.V)
         k = -1
-        return {
-            "scenario": sc.name,
-            "status": self.status,
-            "message": self.message,
-            "samples": int(self.t.size),
-            "initial": {"c1": float(self.c1[0]), "c3": float(self.c3[0]), "V": float(self.V[0])},
-            "final": {
-                "t": float(self.t[k]),
-                "x": float(self.x[k]),
-                "y": float(self.y[k]),
-                "theta": float(self.theta[k]),
-                "c1": float(self.c1[k]),
-                "c3": float(self.c3[k]),
-                "omega": float(self.omega[k]),
-                "V": float(self.V[k]),
-            },
-            "settle_band": f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from then on",
-            "settling_time": settle,
-            "converged": self.status == "ok" and settle is not None,
-            "peak": {name: metrics.peak(z) for name, z in signals.items()}
-            | {"omega": metrics.peak(self.omega)},
-            "overshoot": {name: metrics.overshoot(z) for name, z in signals.items()},
-            "V_monotone": ok_v,
-            "V_max_increase": rise,
-            "image_world_max_diff": self.image_world_max_diff,
-        }
+        return SimulationSummary(
+            scenario=sc.name,
+            status=self.status,
+            message=self.message,
+            samples=int(self.t.size),
+            initial=InitialState(c1=float(self.c1[0]), c3=float(self.c3[0]), V=float(self.V[0])),
+            final=FinalState(
+                t=float(self.t[k]),
+                x=float(self.x[k]),
+                y=float(self.y[k]),
+                theta=float(self.theta[k]),
+                c1=float(self.c1[k]),
+                c3=float(self.c3[k]),
+                omega=float(self.omega[k]),
+                V=float(self.V[k]),
+            ),
+            settle_band=f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from then on",
+            settling_time=settle,
+            converged=self.status == Status.OK and settle is not None,
+            peak=Peaks(
+                **{name: metrics.peak(z) for name, z in signals.items()},
+                omega=metrics.peak(self.omega),
+            ),
+            overshoot=Overshoots(**{name: metrics.overshoot(z) for name, z in signals.items()}),
+            V_monotone=ok_v,
+            V_max_increase=rise,
+            image_world_max_diff=self.image_world_max_diff,
+        )
 
 
-def _domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -> int:
-    """Number of leading samples inside the domain and finite."""
+@dataclass(frozen=True)
+class InitialState(Record):
+    """The measured coefficients and V at ``t = 0`` (Eqs. 6, 12).
+
+    Attributes
+    ----------
+    c1, c3, V : float
+        Values.
+    """
+
+    c1: float
+    c3: float
+    V: float
+
+
+@dataclass(frozen=True)
+class FinalState(Record):
+    """The last sample of a run (Eqs. 6, 10, 12, 14).
+
+    Attributes
+    ----------
+    t, x, y, theta, c1, c3, omega, V : float
+        Time, world pose, measured coefficients, input, Lyapunov function.
+    """
+
+    t: float
+    x: float
+    y: float
+    theta: float
+    c1: float
+    c3: float
+    omega: float
+    V: float
+
+
+@dataclass(frozen=True)
+class Peaks(Record):
+    """The largest ``|.|`` of each signal over a run (pose relative to the line).
+
+    Attributes
+    ----------
+    c1, c3, y, theta, omega : float
+        Peaks.
+    """
+
+    c1: float
+    c3: float
+    y: float
+    theta: float
+    omega: float
+
+
+@dataclass(frozen=True)
+class Overshoots(Record):
+    """How far each signal swings past zero, as a fraction of its start; None from a zero start.
+
+    Attributes
+    ----------
+    c1, c3, y, theta : float or None
+        Overshoots (:func:`.metrics.overshoot`).
+    """
+
+    c1: float | None
+    c3: float | None
+    y: float | None
+    theta: float | None
+
+
+@dataclass(frozen=True)
+class SimulationSummary(Record):
+    """A simulated run in numbers: what ``linetrack simulate`` prints (Eqs. 10-15).
+
+    Attributes
+    ----------
+    scenario : str
+        The scenario's name.
+    status : Status
+        How the record ended.
+    message : str
+        Why it ended early, if it did.
+    samples : int
+        Samples recorded.
+    initial : InitialState
+        At ``t = 0``.
+    final : FinalState
+        At the last sample.
+    settle_band : str
+        The settling band in words.
+    settling_time : float or None
+        Entry into the band for good; None if the record ends outside it.
+    converged : bool
+        ``ok`` and settled.
+    peak : Peaks
+        Peaks of ``c1, c3, y, theta, omega``.
+    overshoot : Overshoots
+        Overshoots of ``c1, c3, y, theta``.
+    V_monotone : bool
+        V never increased (up to integration noise).
+    V_max_increase : float
+        Its largest increase.
+    image_world_max_diff : float
+        Largest difference between the image and the world model's ``(c1, c3)``.
+    """
+
+    scenario: str
+    status: Status
+    message: str
+    samples: int
+    initial: InitialState
+    final: FinalState
+    settle_band: str
+    settling_time: float | None
+    converged: bool
+    peak: Peaks
+    overshoot: Overshoots
+    V_monotone: bool
+    V_max_increase: float
+    image_world_max_diff: float
+
+
+def domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -> int:
+    """How many leading samples of a record lie inside the chart of Eq. (3) and are finite.
+
+    Parameters
+    ----------
+    rel_theta : numpy.ndarray
+        ``(n,)`` heading relative to the line; inside means
+        ``|theta| < pi/2 - DOMAIN_MARGIN``.
+    image_c : numpy.ndarray
+        ``(2, n)`` image coefficients; inside means ``|c1| < cot(DOMAIN_MARGIN)``.
+    states : numpy.ndarray
+        ``(m, n)`` every other recorded signal; all must be finite.
+
+    Returns
+    -------
+    int
+        The index of the first sample outside (``n`` if none is).
+
+    Examples
+    --------
+    >>> domain_end(np.array([0.0, 1.0, 1.6]), np.zeros((2, 3)), np.zeros((1, 3)))
+    2
+    """
     bad = ~np.isfinite(states).all(axis=0) | ~np.isfinite(image_c).all(axis=0)
     bad |= np.abs(rel_theta) >= math.pi / 2 - DOMAIN_MARGIN
     bad |= np.abs(image_c[0]) >= 1 / math.tan(DOMAIN_MARGIN)
@@ -322,20 +461,27 @@ def simulate(scenario: Scenario) -> SimulationResult:
     -------
     SimulationResult
         Both trajectories on the common valid part of the grid.
+
+    Examples
+    --------
+    >>> from linetrack_analysis.numeric.scenario import paper_scenario
+    >>> summary = simulate(paper_scenario()).summary()
+    >>> str(summary.status), summary.settling_time
+    ('ok', 7.32)
     """
     t = np.linspace(0.0, (scenario.n_samples - 1) * scenario.dt, scenario.n_samples)
     p = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
     line = [*scenario.line_point, scenario.line_angle, scenario.spacing]
     c0 = np.array(initial_coefficients(scenario))
-    image_c, st_i, msg_i = _integrate(
+    image_c, st_i, msg_i = integrate(
         casadi_model.image_closed_loop(), c0, [p], t, scenario.rtol, scenario.atol
     )
     q0 = np.array([scenario.x0, scenario.y0, scenario.theta0])
-    q, st_w, msg_w = _integrate(
+    q, st_w, msg_w = integrate(
         casadi_model.world_closed_loop(), q0, [p, line], t, scenario.rtol, scenario.atol
     )
     n = min(image_c.shape[1], q.shape[1])
-    status = "ok" if st_i == st_w == "ok" else "integration_failed"
+    status = Status.OK if st_i == st_w == Status.OK else Status.INTEGRATION_FAILED
     message = "; ".join(
         m for m in (msg_i and f"image model: {msg_i}", msg_w and f"world model: {msg_w}") if m
     )
@@ -346,10 +492,10 @@ def simulate(scenario: Scenario) -> SimulationResult:
         for v in meas(q, ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(line), 1, n))
     )
     states = np.vstack([q, c_w, w, V])
-    rel_theta = np.remainder(q[2] - scenario.line_angle + np.pi, 2 * np.pi) - np.pi
-    end = _domain_end(rel_theta, image_c, states)
+    _, _, rel_theta = scenario.to_line_frame(q[0], q[1], q[2])
+    end = domain_end(rel_theta, image_c, states)
     if end < n:
-        status = "left_domain"
+        status = Status.LEFT_DOMAIN
         message = f"left the model's domain (|theta| -> pi/2) at t = {t[end]:.6g} s; record ends at t = {t[max(end - 1, 0)]:.6g} s"
         end = max(end, 1)
     sl = slice(0, end)

@@ -35,9 +35,15 @@ from functools import cache
 import sympy as sp
 
 from .geometry import PAPER_CONVENTION, CameraConvention, gradient_relation, intercept_relation
-from .symbols import dtheta_dt, dx_dt, dy_dt, omega, s, theta, y
+from .symbols import dt, dtheta_dt, dx_dt, dy_dt, omega, s, theta, y
 
-__all__ = ["image_dynamics", "pose_from_image", "unicycle", "unicycle_constraints"]
+__all__ = [
+    "image_dynamics",
+    "pose_from_image",
+    "unicycle",
+    "unicycle_constraints",
+    "unicycle_zoh_step",
+]
 
 
 def unicycle_constraints() -> list[sp.Equality]:
@@ -109,6 +115,11 @@ def image_dynamics(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix
         ``[dc1/dt, dc3/dt]`` in terms of ``c1, c3, f, h, s, omega``, by the
         chain rule on Eqs. (3), (5) along Eq. (10), then the inverse map
         :func:`pose_from_image`.
+
+    Examples
+    --------
+    >>> image_dynamics().T
+    Matrix([[-omega*(c1**2 + 1), c1*(-c3*h*omega + f*s)/h]])
     """
     state = sp.Matrix([theta, y])
     rates = sp.Matrix([omega, unicycle()[1]])  # d/dt (theta, y)
@@ -116,3 +127,38 @@ def image_dynamics(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix
     along = coeffs.jacobian(state) * rates
     back = pose_from_image(convention)
     return along.subs(back).applyfunc(lambda e: sp.factor(sp.simplify(e)))
+
+
+@cache
+def unicycle_zoh_step() -> sp.Matrix:
+    r"""The exact change of pose over a period ``dt`` with ``s`` and ``omega`` held: Eq. (10) integrated.
+
+    sympy integrates Eq. (10) with constant inputs from ``0`` to ``dt``;
+    the sum-to-product identity (``fu.TR9``) and
+    :math:`2\sin(\omega\,dt/2)/\omega = dt\,\mathrm{sinc}(\omega\,dt/2)`
+    then give one expression valid for every ``omega``, ``0`` included, with
+    no cancellation when ``omega dt`` is small.
+
+    Returns
+    -------
+    sympy.Matrix
+        ``[dx, dy, dtheta]`` in terms of ``theta, s, omega, dt``.
+
+    Examples
+    --------
+    >>> unicycle_zoh_step()[2]
+    dt*omega
+    """
+    from sympy.simplify.fu import TR9
+
+    tau = sp.Symbol("tau", positive=True)
+    rates = unicycle()
+    half = omega * dt / 2
+    out = []
+    for rate in rates[:2]:
+        integral = sp.integrate(rate.subs(theta, theta + omega * tau), (tau, 0, dt))
+        general = integral.args[0][0] if isinstance(integral, sp.Piecewise) else integral
+        product = TR9(sp.factor(general))
+        out.append(sp.simplify(product.subs(sp.sin(half), half * sp.sinc(half))))
+    out.append(sp.integrate(rates[2], (tau, 0, dt)))
+    return sp.Matrix(out)

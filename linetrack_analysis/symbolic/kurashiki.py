@@ -79,7 +79,10 @@ def corrected_sign_factor(convention: CameraConvention = PAPER_CONVENTION) -> sp
         is non-negative; ``-sign(c3)`` for the paper's convention.
     """
     # The distance is >= 0 (zero only with y), so the factor is the sign of the true y.
-    assert distance_to_line().is_nonnegative
+    if not distance_to_line().is_nonnegative:
+        raise ArithmeticError(
+            f"sympy cannot show that the distance {distance_to_line()} is non-negative"
+        )
     return sp.sign(lateral_offset_from_image(convention))
 
 

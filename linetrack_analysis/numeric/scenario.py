@@ -25,6 +25,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 __all__ = [
     "SCHEMA",
     "Scenario",
@@ -140,13 +142,39 @@ class Scenario:
         """The closed loop's parameters ``K1, K2, K3, f, h, s`` (Eqs. 11, 14)."""
         return {"K1": self.K1, "K2": self.K2, "K3": self.K3, "f": self.f, "h": self.h, "s": self.s}
 
+    def to_line_frame(self, x, y, theta):
+        """World poses in line coordinates: along the line, across it, heading relative to it.
+
+        In this frame the line is the paper's ``y = 0`` travelled towards
+        ``+x``; every study that works in it gives the same numbers for a
+        rotated or shifted line. Works on floats and on numpy arrays.
+
+        Parameters
+        ----------
+        x, y, theta : float or numpy.ndarray
+            World pose(s).
+
+        Returns
+        -------
+        tuple
+            ``(along, across, heading)``, the heading wrapped to ``[-pi, pi]``
+            (unchanged when it is already inside).
+        """
+        px, py = self.line_point
+        ca, sa = math.cos(self.line_angle), math.sin(self.line_angle)
+        dx, dy = x - px, y - py
+        d = theta - self.line_angle
+        return dx * ca + dy * sa, -dx * sa + dy * ca, d - 2 * math.pi * np.round(d / (2 * math.pi))
+
+    @property
+    def line_frame_pose(self) -> tuple[float, float, float]:
+        """The initial pose in line coordinates (see :meth:`to_line_frame`)."""
+        return tuple(float(v) for v in self.to_line_frame(self.x0, self.y0, self.theta0))
+
     @property
     def relative_pose(self) -> tuple[float, float]:
         """Initial heading and signed distance relative to the line: the paper's ``(theta, y)``."""
-        px, py = self.line_point
-        ca, sa = math.cos(self.line_angle), math.sin(self.line_angle)
-        dist = -(self.x0 - px) * sa + (self.y0 - py) * ca
-        rel = math.remainder(self.theta0 - self.line_angle, 2 * math.pi)
+        _, dist, rel = self.line_frame_pose
         return rel, dist
 
     @property
@@ -317,6 +345,12 @@ def paper_scenario() -> Scenario:
     Scenario
         ``f = h = 1``, ``s = 0.5``, ``(K1, K2, K3) = (0.1, 3, 10)``,
         ``(x, y, theta) = (0, -0.71, -0.78)``, line ``y = 0``, 20 s.
+
+    Examples
+    --------
+    >>> sc = paper_scenario()
+    >>> (sc.K1, sc.K2, sc.K3), sc.s
+    ((0.1, 3.0, 10.0), 0.5)
     """
     return scenario_from_dict({})
 

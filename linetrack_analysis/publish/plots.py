@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .files import atomic_write_bytes
-from .simulation import SimulationResult
-from .sweep import SweepResult
+from ..files import atomic_write_bytes
+from ..numeric.simulation import SimulationResult
+from ..numeric.sweep import SweepResult
 
 __all__ = [
     "plot_coefficients",
@@ -162,7 +162,7 @@ def plot_sweep_heatmaps(result: SweepResult) -> Figure:
     matplotlib.figure.Figure
         Three heat maps side by side.
     """
-    from . import linearization
+    from ..numeric import linearization
 
     sc = result.scenario
     r = result.rows
@@ -185,7 +185,7 @@ def plot_sweep_heatmaps(result: SweepResult) -> Figure:
     fig = Figure(figsize=(13.5, 4.2), layout="constrained")
     axes = fig.subplots(1, 3, sharey=True)
     crit = linearization.critical_damping_gain()
-    from .symbols import K1, K3, f, h, s
+    from ..symbolic.symbols import K1, K3, f, h, s
 
     k3_line = np.geomspace(k3s[0], k3s[-1], 200)
     k2_line = np.array(
@@ -218,7 +218,7 @@ def plot_pole_paths(result: SweepResult) -> Figure:
     """
     import control as ct
 
-    from . import linearization
+    from ..numeric import linearization
 
     sc = result.scenario
     sys0 = linearization.k2_root_locus_system(sc.K1, sc.K3, sc.f, sc.h, sc.s)
@@ -302,8 +302,9 @@ def plot_sign_map(extent: float = 3.0, n: int = 301) -> Figure:
     """
     import sympy as sp
 
-    from . import geometry, paper
-    from .symbols import c1, c3, f, h, u3, v3
+    from ..paper import forms as paper
+    from ..symbolic import geometry
+    from ..symbolic.symbols import c1, c3, f, h, u3, v3
 
     nu, nv = geometry.nearest_point()
     eq7 = paper.printed("7").printed.rhs.subs({u3: nu, v3: nv, f: 1, h: 1})
@@ -339,114 +340,17 @@ def plot_sign_map(extent: float = 3.0, n: int = 301) -> Figure:
     return fig
 
 
-def plot_robustness(results: dict, scenario) -> list[tuple[str, Figure]]:
-    """The figures behind ``linetrack robustness`` (Eqs. 6, 10-16 perturbed).
+def plot_robustness(report) -> list[tuple[str, Figure]]:
+    """The figures behind ``linetrack robustness``, one per study (Eqs. 6, 10-16 perturbed).
 
     Parameters
     ----------
-    results : dict
+    report : RobustnessReport
         From :func:`linetrack_analysis.robustness.run_all`.
-    scenario : Scenario
-        The loop.
 
     Returns
     -------
     list of tuple
         ``(file name, figure)``: calibration, mounting, sampling, saturation, image loop.
     """
-    from . import robustness
-
-    figs = []
-    cal = results["calibration"]["rows"]
-    fig = Figure(figsize=(10, 3.6), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
-    k = [r["kappa"] for r in cal]
-    a1.semilogx(
-        k, [r["settling_time"] if r["settling_time"] is not None else np.nan for r in cal], "o-"
-    )
-    a1.set(
-        xlabel="kappa = (f^/h^)/(f/h)",
-        ylabel="settling time [s]",
-        title="Calibration error: settling (nan = not within horizon)",
-    )
-    a2.semilogx(k, [r["overshoot_y"] or 0.0 for r in cal], "o-", label="overshoot of y")
-    a2.semilogx(k, [r["zeta"] for r in cal], "s--", label="linear zeta")
-    a2.axhline(1, color="0.5", lw=0.6)
-    a2.set(xlabel="kappa", title="Overshoot and damping")
-    a2.legend()
-    figs.append(("calibration.png", fig))
-
-    mnt = results["mounting"]
-    fig = Figure(figsize=(12, 3.4), layout="constrained")
-    for ax, (name, key, unit) in zip(
-        fig.subplots(1, 3),
-        (("yaw", "yaw_deg", "deg"), ("tilt", "tilt_deg", "deg"), ("offset", "offset_m", "m")),
-        strict=True,
-    ):
-        rows = mnt[name]
-        xs = [r[key] for r in rows]
-        ax.plot(
-            xs,
-            [r["y_star"] if r["y_star"] is not None else np.nan for r in rows],
-            "o-",
-            label="y* (equilibrium)",
-        )
-        slow = [max(e[0] for e in r["eigenvalues"]) if r["eigenvalues"] else np.nan for r in rows]
-        ax2 = ax.twinx()
-        ax2.plot(xs, slow, "s--", color="C3", label="slowest eigenvalue")
-        ax.set(xlabel=f"{name} error [{unit}]", ylabel="y* [m]", title=f"Camera {name}")
-        ax2.set_ylabel("max Re(eig)")
-    figs.append(("mounting.png", fig))
-
-    samp = results["sampling"]["by_K2"]
-    fig = Figure(figsize=(10, 3.6), layout="constrained")
-    a1, a2 = fig.subplots(1, 2)
-    k2 = [r["K2"] for r in samp]
-    a1.semilogx(k2, [max(r["max_stable_delay_frames"], -1) for r in samp], "o-")
-    a1.set(
-        xlabel="K2",
-        ylabel="frames (-1: unstable even without delay)",
-        title=f"Largest stable delay at {results['sampling']['frame_rate']:g} fps",
-    )
-    a2.loglog(k2, [r["min_stable_frame_rate"] for r in samp], "o-")
-    a2.set(xlabel="K2", ylabel="frames per second", title="Lowest stable frame rate (no delay)")
-    figs.append(("sampling.png", fig))
-
-    sat = results["saturation"]["rows"]
-    fig = Figure(figsize=(6.4, 3.6), layout="constrained")
-    ax = fig.add_subplot()
-    ax.semilogx(
-        [r["omega_max"] for r in sat],
-        [r["settling_time"] if r["settling_time"] is not None else np.nan for r in sat],
-        "o-",
-    )
-    ax.set(
-        xlabel="omega_max [rad/s]",
-        ylabel="settling time [s]",
-        title="Saturation of omega (nan = not converged)",
-    )
-    figs.append(("saturation.png", fig))
-
-    runs = results["_image_runs"]
-    cfg = results.get("_config")
-    fig = Figure(figsize=(11, 3.6), layout="constrained")
-    a1, a2 = fig.subplots(1, 2, width_ratios=[2, 1])
-    for lab, run, sty in (
-        ("rendered images", runs["run"], "-"),
-        ("ideal camera", runs["ideal"], "--"),
-    ):
-        a1.plot(run["t"], run["c"][:, 0], sty, color="C0", label=f"c1, {lab}")
-        a1.plot(run["t"], run["c"][:, 1], sty, color="C1", label=f"c3, {lab}")
-    a1.set(xlabel="t [s]", title="Loop closed on rendered images vs the ideal loop")
-    a1.legend(fontsize=8)
-    if cfg is not None:
-        img = robustness.render_line_image(
-            np.array([scenario.x0, scenario.y0, scenario.theta0]),
-            scenario,
-            cfg.resolution,
-            cfg.pixel_size,
-        )
-        a2.imshow(img, cmap="gray", origin="upper")
-        a2.set(title="first frame (rows v, columns u)")
-    figs.append(("image_loop.png", fig))
-    return figs
+    return report.plots()

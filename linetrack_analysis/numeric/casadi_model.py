@@ -29,16 +29,37 @@ from functools import cache
 import casadi as ca
 import sympy as sp
 
-from . import geometry, kinematics, lyapunov
-from .symbols import K1, K2, K3, c1, c3, f, h, omega, s, theta, u1, u2, v1, v2, x, y
+from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic.symbols import (
+    K1,
+    K2,
+    K3,
+    c1,
+    c3,
+    f,
+    h,
+    kappa,
+    omega,
+    omega_max,
+    s,
+    theta,
+    u1,
+    u2,
+    v1,
+    v2,
+    x,
+    y,
+)  # fmt: skip
 
 __all__ = [
     "LINE",
     "PARAMS",
+    "PERTURBATIONS",
     "camera_measurement",
     "casadi_to_sympy",
     "image_closed_loop",
     "line_symbols",
+    "perturbed_image_closed_loop",
     "to_casadi",
     "world_closed_loop",
 ]
@@ -46,6 +67,8 @@ __all__ = [
 #: Order of the closed loop's parameter vector ``p``.
 PARAMS: tuple[sp.Symbol, ...] = (K1, K2, K3, f, h, s)
 _px, _py, _alpha, _spacing = sp.symbols("px py alpha spacing", real=True)
+#: Order of the perturbation vector of :func:`perturbed_image_closed_loop`.
+PERTURBATIONS: tuple[sp.Symbol, ...] = (kappa, omega_max)
 #: Order of the line's parameter vector.
 LINE: tuple[sp.Symbol, ...] = (_px, _py, _alpha, _spacing)
 
@@ -61,6 +84,10 @@ _CASADI_NAMESPACE = {
     "Abs": ca.fabs,
     "abs": ca.fabs,
     "sign": ca.sign,
+    "Min": ca.fmin,
+    "Max": ca.fmax,
+    "min": ca.fmin,
+    "max": ca.fmax,
     "pi": ca.pi,
 }
 
@@ -123,6 +150,36 @@ def image_closed_loop() -> ca.Function:
     d1, d3, w, V = to_casadi(exprs, args, vals)
     return ca.Function(
         "image_closed_loop", [c, p], [ca.vertcat(d1, d3), w, V], ["c", "p"], ["dc", "omega", "V"]
+    )
+
+
+@cache
+def perturbed_image_closed_loop() -> ca.Function:
+    """The image model with the law a robot computes: Eq. (11) closed by the perturbed Eq. (14).
+
+    The law uses a scale estimate ``kappa f/h`` and is clipped to
+    ``omega_max`` (:func:`..symbolic.lyapunov.perturbed_control_law`);
+    ``kappa = 1`` and ``omega_max = inf`` give :func:`image_closed_loop`.
+
+    Returns
+    -------
+    casadi.Function
+        ``perturbed_image_closed_loop(c[2], p[6], e[2]) -> (dc[2], omega)``
+        with ``p = (K1, K2, K3, f, h, s)`` and ``e = (kappa, omega_max)``.
+    """
+    c = ca.SX.sym("c", 2)
+    p = ca.SX.sym("p", len(PARAMS))
+    e = ca.SX.sym("e", len(PERTURBATIONS))
+    law = lyapunov.perturbed_control_law()
+    rates = kinematics.image_dynamics().subs(omega, law)
+    args = (c1, c3, *PARAMS, *PERTURBATIONS)
+    d1, d3, w = to_casadi([rates[0], rates[1], law], args, [*_split(c), *_split(p), *_split(e)])
+    return ca.Function(
+        "perturbed_image_closed_loop",
+        [c, p, e],
+        [ca.vertcat(d1, d3), w],
+        ["c", "p", "e"],
+        ["dc", "omega"],
     )
 
 

@@ -12,8 +12,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .files import atomic_write
-from .verification import VerificationReport, verify
+from ..files import atomic_write
+from ..paper.verification import VerificationReport, verify
 
 __all__ = ["render_markdown", "write_verification"]
 
@@ -36,7 +36,7 @@ def render_markdown(report: VerificationReport) -> str:
         A table of Eqs. (1)-(16) with verdicts, then Kurashiki's Eq. (7),
         the camera conventions, the assumptions and the consistency checks.
     """
-    from . import paper
+    from ..paper import forms as paper
 
     data: dict[str, Any] = report.to_json()
     lines = [

@@ -35,15 +35,18 @@ __all__ = [
     "dV_dt",
     "dc1_dt",
     "dc3_dt",
+    "dt",
     "dtheta_dt",
     "dx_dt",
     "dy_dt",
     "f",
     "h",
+    "kappa",
     "lam",
     "lam1",
     "lam2",
     "omega",
+    "omega_max",
     "s",
     "theta",
     "u",
@@ -74,6 +77,12 @@ lam = sp.Symbol("lam", real=True)
 lam1, lam2 = sp.symbols("lam1 lam2", real=True)
 dx_dt, dy_dt, dtheta_dt = sp.symbols("dx_dt dy_dt dtheta_dt", real=True)
 dc1_dt, dc3_dt, dV_dt = sp.symbols("dc1_dt dc3_dt dV_dt", real=True)
+#: Not in the paper: the calibration ratio of an estimate, (f^/h^) / (f/h).
+kappa = sp.Symbol("kappa", positive=True)
+#: Not in the paper: an actuator limit on |omega|.
+omega_max = sp.Symbol("omega_max", positive=True)
+#: Not in the paper: a sampling period (one camera frame), over which inputs are held.
+dt = sp.Symbol("dt", positive=True)
 
 #: Every symbol of the package by name: the ``local_dict`` for ``parse_expr``.
 NAMESPACE: dict[str, sp.Symbol] = {
@@ -81,6 +90,7 @@ NAMESPACE: dict[str, sp.Symbol] = {
     for sym in (
         x, y, theta, f, h, s, omega, c1, c2, c3, a1, a2, a3, u, v, u1, v1, u2, v2, u3, v3,
         K1, K2, K3, V, lam, lam1, lam2, dx_dt, dy_dt, dtheta_dt, dc1_dt, dc3_dt, dV_dt,
+        kappa, omega_max, dt,
     )
 }  # fmt: skip
 

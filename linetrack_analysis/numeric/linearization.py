@@ -39,9 +39,11 @@ import control as ct
 import numpy as np
 import sympy as sp
 
-from . import casadi_model, lyapunov
+from ..defaults import get_default
+from ..symbolic import kinematics, lyapunov
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
+from . import casadi_model
 from .scenario import Scenario
-from .symbols import K1, K2, K3, c1, c3, f, h, s
 
 __all__ = [
     "Linearization",
@@ -49,6 +51,9 @@ __all__ = [
     "closed_forms",
     "critical_damping_gain",
     "damping_class",
+    "damping_classes",
+    "feedback_form",
+    "feedback_matrices",
     "free_response",
     "jacobian_casadi",
     "jacobian_casadi_sympy",
@@ -108,6 +113,57 @@ def jacobian_sympy() -> sp.Matrix:
 
 
 @cache
+def feedback_form() -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    r"""The linearised loop as plant and feedback: :math:`\dot c = A_0 c + B\,\omega`, :math:`\omega = K c`.
+
+    Eq. (11) linearised at ``c = 0, omega = 0`` gives :math:`A_0` and
+    :math:`B`; Eq. (14) linearised at ``c = 0`` gives :math:`K`. Their
+    closed loop :math:`A_0 + B K` is :func:`jacobian_sympy` (a test checks
+    it). This is the loop a sampled controller closes frame by frame.
+
+    Returns
+    -------
+    tuple of sympy.Matrix
+        ``(A0 (2x2), B (2x1), K (1x2))`` in ``K1, K2, K3, f, h, s``.
+
+    Examples
+    --------
+    >>> A0, B, K = feedback_form()
+    >>> B.T
+    Matrix([[-1, 0]])
+    """
+    c = sp.Matrix([c1, c3])
+    at_zero = {c1: 0, c3: 0}
+    plant = kinematics.image_dynamics()
+    A0 = plant.jacobian(c).subs(at_zero).subs(omega, 0).applyfunc(sp.simplify)
+    B = plant.diff(omega).subs(at_zero).applyfunc(sp.simplify)
+    K = sp.Matrix([lyapunov.control_law()]).jacobian(c).subs(at_zero).applyfunc(sp.simplify)
+    return A0, B, K
+
+
+def feedback_matrices(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`feedback_form` at numbers: the plant and gain of the linearised Eqs. (11) + (14).
+
+    Parameters
+    ----------
+    params : tuple of float
+        ``(K1, K2, K3, f, h, s)``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(A0, B, K)`` of shapes ``(2, 2)``, ``(2, 1)``, ``(1, 2)``.
+    """
+    A0, B, K = _numeric_feedback_form()
+    return tuple(np.array(m(*params), dtype=float) for m in (A0, B, K))
+
+
+@cache
+def _numeric_feedback_form():
+    return tuple(sp.lambdify(casadi_model.PARAMS, m, "numpy") for m in feedback_form())
+
+
+@cache
 def closed_forms() -> dict[str, sp.Expr]:
     r"""Closed forms of the linearisation of Eqs. (11) + (14), from trace and determinant.
 
@@ -161,27 +217,56 @@ def critical_damping_gain() -> sp.Expr:
     return sp.simplify(sol).xreplace(back)
 
 
-def damping_class(zeta: float | None, tol: float = 1e-9) -> str:
-    """Classify a damping ratio of the linearised Eqs. (11) + (14).
+def damping_classes(zeta: np.ndarray, tol: float | None = None) -> np.ndarray:
+    """Classify damping ratios of the linearised Eqs. (11) + (14), elementwise.
+
+    Parameters
+    ----------
+    zeta : numpy.ndarray
+        Closed-form damping ratios; NaN where undefined (``omega_n = 0``, ``s = 0``).
+    tol : float, optional
+        Relative band around 1 called critical; default ``linearization.critical_tol``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Strings ``"overdamped"``, ``"critically damped"``, ``"underdamped"``
+        or ``"marginal"`` (a pole at 0).
+
+    Examples
+    --------
+    >>> damping_classes(np.array([3.0, 1.0, 0.5, np.nan])).tolist()
+    ['overdamped', 'critically damped', 'underdamped', 'marginal']
+    """
+    tol = get_default("linearization.critical_tol", tol)
+    z = np.asarray(zeta, dtype=float)
+    return np.where(
+        np.isnan(z),
+        "marginal",
+        np.where(
+            np.abs(z - 1) <= tol,
+            "critically damped",
+            np.where(z > 1, "overdamped", "underdamped"),
+        ),
+    )
+
+
+def damping_class(zeta: float | None, tol: float | None = None) -> str:
+    """Classify one damping ratio of the linearised Eqs. (11) + (14) (see :func:`damping_classes`).
 
     Parameters
     ----------
     zeta : float or None
         The closed-form damping ratio; None when ``omega_n = 0`` (``s = 0``).
-    tol : float
+    tol : float, optional
         Relative band around 1 called critical.
 
     Returns
     -------
     str
-        ``"overdamped"``, ``"critically damped"``, ``"underdamped"`` or
-        ``"marginal"`` (a pole at 0, ``s = 0``).
+        ``"overdamped"``, ``"critically damped"``, ``"underdamped"`` or ``"marginal"``.
     """
-    if zeta is None:
-        return "marginal"
-    if abs(zeta - 1) <= tol:
-        return "critically damped"
-    return "overdamped" if zeta > 1 else "underdamped"
+    return str(damping_classes(np.array([np.nan if zeta is None else zeta]), tol)[0])
 
 
 @dataclass(frozen=True)
@@ -221,7 +306,7 @@ class Linearization:
     closed_forms: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        """The object printed by ``linetrack linearize --json``.
+        """The object printed by ``linetrack linearize --json`` (Eqs. 11 + 14 linearised).
 
         Returns
         -------
@@ -261,6 +346,13 @@ def linearize(scenario: Scenario) -> Linearization:
     -------
     Linearization
         CasADi's Jacobian, python-control's poles and damping, the closed forms.
+
+    Examples
+    --------
+    >>> from linetrack_analysis.numeric.scenario import paper_scenario
+    >>> lin = linearize(paper_scenario())
+    >>> [round(float(z.real), 3) for z in lin.eigenvalues], round(lin.zeta, 3), lin.damping
+    ([-29.142, -0.858], 3.0, 'overdamped')
     """
     pvec = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
     A = np.array(jacobian_casadi()(pvec).full(), dtype=float)
@@ -437,11 +529,13 @@ def k2_root_locus_system(K1_: float, K3_: float, f_: float, h_: float, s_: float
     """
     A = jacobian_sympy()
     slope = A.diff(K2)
-    assert slope.rank() == 1 and A.subs(K2, 0) + K2 * slope == A
+    if not (slope.rank() == 1 and A.subs(K2, 0) + K2 * slope == A):
+        raise ArithmeticError(f"the Jacobian {A} is not affine in K2 with a rank-one slope")
     col = next(j for j in range(2) if any(e != 0 for e in slope[:, j]))
     B = slope[:, col]
     C = sp.Matrix([[1 if j == col else 0 for j in range(2)]])
-    assert B * C == slope
+    if B * C != slope:
+        raise ArithmeticError(f"the slope {slope} does not factor as B C")
     subs = {K1: K1_, K3: K3_, f: f_, h: h_, s: s_}
     A0 = np.array(A.subs(K2, 0).subs(subs).tolist(), dtype=float)
     # A = A0 + K2 * B C = A0 - K2 * (-B) C

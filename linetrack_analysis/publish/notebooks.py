@@ -26,8 +26,6 @@ from typing import Any
 
 import nbformat
 
-from .environment import ROOT, load_environment
-
 __all__ = [
     "NOTEBOOK_DIR",
     "NotebookFailed",
@@ -40,10 +38,19 @@ __all__ = [
     "summary_notebook",
 ]
 
+#: The repository the package is installed from (editable): its notebooks and its environment.toml.
+ROOT = Path(__file__).resolve().parents[2]
 NOTEBOOK_DIR = ROOT / "notebooks"
 REPORT_DATE = "2026-12-14"
 AUTHORS = [{"name": "linetrack-analysis developers"}]
 _ADDRESS = re.compile(r" at 0x[0-9a-f]+")
+
+
+def _environment() -> dict[str, Any]:
+    """The repository's ``environment.toml`` (the kernel's name, the Debian packages)."""
+    import tomllib
+
+    return tomllib.loads((ROOT / "environment.toml").read_text(encoding="utf-8"))
 
 
 class NotebookFailed(RuntimeError):
@@ -100,12 +107,11 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
-    env = load_environment()
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb,
         timeout=timeout,
-        kernel_name=env.kernel,
+        kernel_name=_environment()["jupyter"]["kernel"],
         record_timing=False,
         store_widget_state=False,
         resources={"metadata": {"path": str(path.parent)}},
@@ -117,7 +123,7 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
                 "LINETRACK_HEADLESS": "1",
                 "MPLBACKEND": "module://matplotlib_inline.backend_inline",
                 # matplotlib caches font files by path: one cache per venv stays valid
-                "MPLCONFIGDIR": str(env.venv / "matplotlib"),
+                "MPLCONFIGDIR": str(Path(sys.prefix) / "matplotlib"),
             }
         )
     except CellExecutionError as exc:
@@ -192,7 +198,7 @@ def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
     except LatexFailed as exc:
         raise RuntimeError(f"XeLaTeX failed on {path.name}:\n{exc.output[-3000:]}") from None
     except (OSError, PandocMissing) as exc:
-        pkgs = " ".join(load_environment().debian_packages)
+        pkgs = " ".join(_environment()["debian"]["packages"])
         raise RuntimeError(
             f"cannot build {path.name} ({exc}); install: apt-get install {pkgs}"
         ) from None
@@ -206,13 +212,17 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
     ----------
     facts : dict
         ``verification`` (``linetrack check --json``), ``linearization``
-        (``linetrack linearize --json``) and ``sweep`` (the sweep summary).
+        (``linetrack linearize --json``) and ``sweep`` (the sweep summary), as
+        JSON data or as the records they are written from.
 
     Returns
     -------
     nbformat.NotebookNode
         Markdown cells only.
     """
+    from ..records import jsonable
+
+    facts = jsonable(facts)  # records or their JSON: the summary reads the published JSON
     ver, lin, sw = facts["verification"], facts["linearization"], facts["sweep"]
     rows = ["| Eq. | verdict | note |", "|---|---|---|"]
     for e in ver["equations"]:

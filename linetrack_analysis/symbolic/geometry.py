@@ -46,6 +46,7 @@ __all__ = [
     "PAPER_CONVENTION",
     "CameraConvention",
     "ConventionResult",
+    "back_project_image_point",
     "camera_axes",
     "convention_table",
     "gradient_relation",
@@ -157,6 +158,37 @@ def project_floor_point(
 
 
 @cache
+def back_project_image_point(
+    convention: CameraConvention = PAPER_CONVENTION,
+) -> tuple[sp.Expr, sp.Expr]:
+    r"""The floor point seen at the image point :math:`(u, v)`: the projection of Eqs. (1)-(5) inverted.
+
+    :func:`project_floor_point` is affine in the floor point for a camera
+    looking straight down, so sympy solves it exactly.
+
+    Parameters
+    ----------
+    convention : CameraConvention
+        Image-axis orientation.
+
+    Returns
+    -------
+    tuple of sympy.Expr
+        ``(px, py)`` in terms of ``u, v, x, y, theta, f, h``.
+
+    Examples
+    --------
+    >>> px, py = back_project_image_point()
+    >>> sp.simplify(py.subs({x: 0, y: 0, theta: 0}))
+    -h*v/f
+    """
+    px, py = sp.symbols("px py", real=True)
+    uv = project_floor_point(px, py, convention)
+    (sol,) = sp.solve([uv[0] - u, uv[1] - v], [px, py], dict=True)
+    return sp.simplify(sol[px]), sp.simplify(sol[py])
+
+
+@cache
 def line_coefficients(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix:
     r"""Homogeneous coefficients :math:`(a_1, a_2, a_3)` of the image of ``y = 0``: Eq. (1).
 
@@ -212,6 +244,11 @@ def normalised_line(convention: CameraConvention = PAPER_CONVENTION) -> tuple[sp
         :math:`a_2` vanishes identically (the image line is parallel to the v
         axis at :math:`\theta = 0`), the ratio is returned as sympy gives it
         (typically ``zoo`` or a cotangent).
+
+    Examples
+    --------
+    >>> normalised_line()
+    (-tan(theta), -f*y/(h*cos(theta)))
     """
     a = line_coefficients(convention)
     return sp.simplify(a[0] / a[1]), sp.simplify(a[2] / a[1])

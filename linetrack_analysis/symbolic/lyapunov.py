@@ -34,7 +34,7 @@ from functools import cache
 import sympy as sp
 
 from .kinematics import image_dynamics
-from .symbols import K1, K2, K3, c1, c3, f, h, omega, s
+from .symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 
 __all__ = [
     "ASSUMPTIONS",
@@ -49,6 +49,7 @@ __all__ = [
     "limit_on_c1_zero",
     "lyapunov_derivative",
     "lyapunov_function",
+    "perturbed_control_law",
 ]
 
 _C = sp.Matrix([c1, c3])
@@ -149,9 +150,38 @@ def control_law() -> sp.Expr:
         :math:`\omega(c_1, c_3)`, the unique solution of
         :math:`\dot V + K_2 c_1^2 = 0` (for :math:`c_1 \ne 0`; the same
         expression is used, continuously, on :math:`c_1 = 0`).
+
+    Examples
+    --------
+    >>> control_law()
+    (K2*c1*h + K3*c3*f*s)/(h*(K1*c1**2 + K1 + K3*c3**2))
     """
     (sol,) = sp.solve(sp.Eq(lyapunov_derivative(), -K2 * c1**2), omega)
     return sp.factor(sol)
+
+
+@cache
+def perturbed_control_law() -> sp.Expr:
+    r"""Eq. (14) as a robot computes it: a miscalibrated camera scale and a limited actuator.
+
+    The law uses an estimate :math:`\hat f/\hat h = \kappa f/h` of the
+    camera's scale (``kappa = 1``: calibrated), and the actuator clips
+    :math:`\omega` to :math:`[-\omega_{max}, \omega_{max}]`. The one
+    closed loop that the robustness studies perturb.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Min(Max(omega_kappa, -omega_max), omega_max)`` in ``c1, c3, K1, K2,
+        K3, f, h, s, kappa, omega_max``.
+
+    Examples
+    --------
+    >>> perturbed_control_law().subs({kappa: 1, omega_max: sp.oo}) == control_law()
+    True
+    """
+    calibrated = control_law().subs(f, kappa * f)
+    return sp.Min(sp.Max(calibrated, -omega_max), omega_max)
 
 
 @cache

@@ -3,10 +3,10 @@
 This module is the project's bootstrap. It uses the standard library only, so
 that it runs with the system interpreter before anything is installed::
 
-    python3 linetrack_analysis/environment.py python     # venv + pinned install + kernel
-    python3 linetrack_analysis/environment.py debian     # Debian packages for the PDFs
-    python3 linetrack_analysis/environment.py lock       # regenerate requirements.lock
-    python3 linetrack_analysis/environment.py show       # print the parsed declaration
+    python3 tools/environment.py python     # venv + pinned install + kernel
+    python3 tools/environment.py debian     # Debian packages for the PDFs
+    python3 tools/environment.py lock       # regenerate requirements.lock
+    python3 tools/environment.py show       # print the parsed declaration
 
 ``make test`` and ``make report`` call it; a second call is a no-op (a stamp
 file in the virtual environment records the hash of the inputs).

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .symbols import (
+from ..symbolic.symbols import (
     K1,
     K2,
     K3,

@@ -1,0 +1,128 @@
+"""The one table of defaults: every tolerance, limit and study size the toolkit falls back on.
+
+After python-control's ``config.defaults``: a flat dictionary keyed
+``"module.parameter"``, read through one lookup, :func:`get_default`. A
+function whose argument is left at ``None`` takes the table's value *when it
+is called*, so a change to :data:`defaults` (in a notebook, say) reaches every
+later call, and :func:`reset_defaults` restores the shipped values.
+
+What is *not* here: the paper's own parameters (gains, camera, speed, initial
+pose, the simulation settings of its Section V), which live in the one
+scenario file ``scenarios/paper.toml``; and the Python pins, which live in
+``requirements.lock``. The README's tables of grid and robustness keys are
+tested against this table.
+
+It implements no equation of the paper.
+
+Examples
+--------
+>>> from linetrack_analysis.defaults import get_default
+>>> get_default("sweep.omega_max")
+3.0
+>>> get_default("sweep.omega_max", 1.5)  # an explicit value wins
+1.5
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+__all__ = ["DEFAULTS", "defaults", "get_default", "reset_defaults"]
+
+#: The shipped values (read-only by convention; :data:`defaults` is the live copy).
+DEFAULTS: dict[str, Any] = {
+    # -- the batch simulator (numeric.batch): RODAS4 with error control
+    "batch.rtol": 1e-8,
+    "batch.atol": 5e-10,
+    "batch.max_steps": 200_000,
+    # -- settling: the band as a fraction of the initial size (numeric.metrics, numeric.batch)
+    "metrics.settle_fraction": 0.02,
+    # -- the tight-tolerance reference every fast path is checked against (CVODES)
+    "reference.rtol": 1e-12,
+    "reference.atol": 1e-14,
+    # -- the linearisation: relative band around zeta = 1 called critical damping
+    "linearization.critical_tol": 1e-9,
+    # -- gain sweeps (numeric.sweep): the grid file's [limits] and [integration]
+    # (its integration.rtol and .atol default to batch.rtol and batch.atol)
+    "sweep.omega_max": 3.0,
+    "sweep.overshoot_tol": 1e-3,
+    "sweep.max_memory_mb": 2048.0,
+    "sweep.validate": 40,
+    "sweep.chunk": 20_000,
+    "sweep.linear_samples": 2001,
+    "sweep.validation_samples": 401,
+    "sweep.validation_seed": 20261214,
+    # -- robustness studies: CVODES tolerances of their continuous loops
+    "robustness.rtol": 1e-9,
+    "robustness.atol": 1e-11,
+    # -- robustness settings (the keys of a robustness config file)
+    "robustness.kappa": (0.01, 100.0, 17),
+    "robustness.yaw_deg": (-10.0, 10.0, 11),
+    "robustness.tilt_deg": (-10.0, 10.0, 11),
+    "robustness.offset_m": (-0.5, 0.5, 11),
+    "robustness.resolution": (640, 480),
+    "robustness.pixel_size": 0.006,
+    "robustness.noise_px": 0.5,
+    "robustness.frame_rate": 30.0,
+    "robustness.delay_frames": 1,
+    "robustness.omega_max": (0.05, 2.0, 12),
+    "robustness.seed": 20261214,
+    "robustness.monte_carlo_draws": 4000,
+    "robustness.delay_K2": (0.3, 1.0, 10.0, 30.0),
+    "robustness.max_delay_frames": 400,
+    "robustness.frame_rate_bracket": (0.01, 1e4),
+    "robustness.frame_rate_factor": 1.2,
+    "robustness.line_width_m": 0.03,
+    "robustness.supersample": 2,
+    "robustness.ransac_trials": 200,
+    "robustness.mounting_span_h": 2.0,
+    "robustness.mounting_grid": 401,
+}
+
+#: The live table: change a value here to change every later default lookup.
+defaults: dict[str, Any] = copy.deepcopy(DEFAULTS)
+
+
+def get_default(key: str, value: Any = None) -> Any:
+    """The value to use for a parameter: ``value`` if given, else the table's (no equation).
+
+    Parameters
+    ----------
+    key : str
+        ``"module.parameter"``, a key of :data:`defaults`.
+    value : object, optional
+        An explicit value; ``None`` means "use the default".
+
+    Returns
+    -------
+    object
+        ``value``, or ``defaults[key]``.
+
+    Raises
+    ------
+    KeyError
+        For a key the table does not have (the message names it).
+
+    Examples
+    --------
+    >>> get_default("batch.rtol")
+    1e-08
+    """
+    if key not in defaults:
+        raise KeyError(f"{key!r}: no such default (known: {', '.join(sorted(defaults))})")
+    return defaults[key] if value is None else value
+
+
+def reset_defaults() -> None:
+    """Restore the shipped values of every default (no equation).
+
+    Examples
+    --------
+    >>> defaults["sweep.omega_max"] = 1.0
+    >>> reset_defaults()
+    >>> get_default("sweep.omega_max")
+    3.0
+    """
+    defaults.clear()
+    defaults.update(copy.deepcopy(DEFAULTS))

@@ -1,0 +1,399 @@
+r"""A batch simulator of the image closed loop, Eqs. (11) + (14): many loops at once, stiff-safe.
+
+Every closed loop of a gain sweep is the same 2-state ODE with other
+parameters. Wide gain ranges make it stiff: the fast pole :math:`-K_2/K_1`
+can be :math:`10^4` times the slow one, where an explicit or fixed-step
+integrator is either very slow or silently wrong. This module integrates each
+loop with an adaptive, L-stable, stiffly accurate Rosenbrock method with error
+control, RODAS4 (6 stages, order 4 with an embedded order-3 estimate; Hairer
+and Wanner, *Solving Ordinary Differential Equations II*, Sec. IV.7, and their
+``rodas.f``), compiled with numba and run over the loops in parallel threads.
+The method's pieces (the step, the step-size control, the dense output) are
+the small ``@njit`` functions of :mod:`.rodas`; the kernel here assembles
+them with the closed loop and the running metrics.
+
+The right-hand side, its Jacobian, the input :math:`\omega` (Eq. 14) and the
+offset :math:`y` (Eq. 4 with Eq. 3) are sympy's derivations turned into
+compiled functions by ``lambdify`` + ``numba.njit``: nothing is typed twice.
+
+Two modes (each does only its own work):
+
+``t_out`` given
+    the trajectories at the output times, from the cubic Hermite
+    interpolant of each step, shape ``(N, len(t_out), 2)``: for validation
+    against a reference. Only ``status``, ``nsteps``, ``nreject`` and the
+    final state are recorded as metrics in this mode.
+metrics only
+    steps are free; along the way each loop records its peaks, how far it
+    crosses zero (c1, c3, y; theta follows from c1), the peak :math:`|\omega|`
+    and the settling time (the last exit from the band, refined on the cubic
+    Hermite interpolant of the step). Extremes between steps are found on the
+    same interpolant. Memory is O(N).
+
+Status codes per loop are the indices of :data:`.status.BATCH_CODES`: ``ok``,
+``too_many_steps``, ``left_domain`` (:math:`|c_1| >` :data:`C1_LIMIT`, i.e.
+:math:`|\theta| \to \pi/2`), ``non_finite``; :attr:`BatchResult.statuses`
+gives them as :class:`.status.Status`.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numba
+import numpy as np
+import sympy as sp
+
+from ..defaults import get_default
+from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
+from . import rodas
+from .rodas import JIT_OPTIONS
+from .status import BATCH_CODES, Status
+
+__all__ = [
+    "C1_LIMIT",
+    "EXTREMA",
+    "METRIC_COLUMNS",
+    "STATUS",
+    "BatchResult",
+    "IntegrationSettings",
+    "simulate_batch",
+]
+
+#: Meaning of the kernel's status codes (see :data:`.status.BATCH_CODES`).
+STATUS = dict(enumerate(BATCH_CODES))
+#: Columns of :attr:`BatchResult.metrics`.
+METRIC_COLUMNS = (
+    "status",
+    "nsteps",
+    "nreject",
+    "settling_time",
+    "peak_c1",
+    "peak_c3",
+    "peak_y",
+    "peak_omega",
+    "cross_c1",
+    "cross_c3",
+    "cross_y",
+    "final_c1",
+    "final_c3",
+)
+#: The running extrema of a loop, in the order the kernel carries them.
+EXTREMA = ("peak_c1", "peak_c3", "peak_y", "peak_omega", "cross_c1", "cross_c3", "cross_y")
+#: A loop with ``|c1|`` above this has left the model's domain (``|theta| -> pi/2``).
+C1_LIMIT = 1e6
+#: The relative shortfall of ``t`` below ``t_end`` at which the integration stops.
+_END_RTOL = 1e-15
+_ARGS = (c1, c3, K1, K2, K3, f, h, s)
+# indices of the metric row, derived from the column names
+_COL = {name: i for i, name in enumerate(METRIC_COLUMNS)}
+_I_STATUS, _I_NSTEPS, _I_NREJECT = _COL["status"], _COL["nsteps"], _COL["nreject"]
+_I_SETTLE, _I_FINAL_C1, _I_FINAL_C3 = _COL["settling_time"], _COL["final_c1"], _COL["final_c3"]
+_I_EXTREMA = np.array([_COL[name] for name in EXTREMA], dtype=np.int64)
+_OK, _TOO_MANY, _LEFT, _NON_FINITE = (BATCH_CODES.index(x) for x in (
+    Status.OK, Status.TOO_MANY_STEPS, Status.LEFT_DOMAIN, Status.NON_FINITE
+))  # fmt: skip
+
+#: What one call of the kernel integrates with (a namedtuple: numba passes it as one argument).
+IntegrationSettings = collections.namedtuple(
+    "IntegrationSettings", ["t_end", "rtol", "atol", "band_fraction", "max_steps", "store"]
+)
+
+
+def _compiled(expr_tuple: tuple[sp.Expr, ...]):
+    fn = sp.lambdify(_ARGS, expr_tuple, "math", cse=True)
+    return numba.njit(**JIT_OPTIONS)(fn)
+
+
+def _sign(v):
+    return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
+
+
+@cache
+def _kernel():
+    """Compile the batch kernel (once per process) from the sympy derivation."""
+    # Eq. (11) with Eq. (14) substituted but not simplified: cse then shares omega
+    # and its denominator between the two rates and the Jacobian (fewer divisions).
+    loop = kinematics.image_dynamics().subs(omega, lyapunov.control_law())
+    jac = loop.jacobian(sp.Matrix([c1, c3]))
+    rhs_fn = _compiled((loop[0], loop[1]))
+    jac_fn = _compiled((jac[0, 0], jac[0, 1], jac[1, 0], jac[1, 1]))
+    omega_fn = _compiled((lyapunov.control_law(),))
+    y_fn = _compiled((geometry.lateral_offset_from_image(),))
+    step = rodas.make_rodas4_step(rhs_fn, jac_fn)
+    sign = numba.njit(**JIT_OPTIONS)(_sign)
+    hermite, hermite_span, hermite_zero = rodas.hermite, rodas.hermite_span, rodas.hermite_zero
+
+    @numba.njit(**JIT_OPTIONS)
+    def start_extrema(ya, yb, p):
+        """The extrema at t = 0 and the signs that "crossing zero" is measured against."""
+        (yv,) = y_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        (w,) = omega_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        ext = (abs(ya), abs(yb), abs(yv), abs(w), 0.0, 0.0, 0.0)
+        return ext, (sign(ya), sign(yb), sign(yv))
+
+    @numba.njit(**JIT_OPTIONS)
+    def track_extrema(ext, signs, seg, p):
+        """Update peaks and zero crossings with one accepted step (between steps too)."""
+        peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
+        sg1, sg3, sgy = signs
+        y0a, f0a, y1a, f1a, y0b, f0b, y1b, f1b, hh = seg
+        lo1, hi1 = hermite_span(y0a, f0a, y1a, f1a, hh)
+        lo3, hi3 = hermite_span(y0b, f0b, y1b, f1b, hh)
+        cross1 = max(cross1, -sg1 * lo1, -sg1 * hi1)
+        cross3 = max(cross3, -sg3 * lo3, -sg3 * hi3)
+        peak1 = max(peak1, -lo1, hi1)
+        peak3 = max(peak3, -lo3, hi3)
+        (yv,) = y_fn(y1a, y1b, p[0], p[1], p[2], p[3], p[4], p[5])
+        peaky = max(peaky, abs(yv))
+        crossy = max(crossy, -sgy * yv)
+        if y0a * y1a < 0:  # c1 crosses 0 in this step: y is extremal there (dy/dt = s sin(theta))
+            sz = hermite_zero(y0a, f0a, y1a, f1a, hh)
+            (ym,) = y_fn(
+                0.0, hermite(sz, y0b, f0b, y1b, f1b, hh), p[0], p[1], p[2], p[3], p[4], p[5]
+            )
+            peaky = max(peaky, abs(ym))
+            crossy = max(crossy, -sgy * ym)
+        (wv,) = omega_fn(y1a, y1b, p[0], p[1], p[2], p[3], p[4], p[5])
+        peakw = max(peakw, abs(wv))
+        return peak1, peak3, peaky, peakw, cross1, cross3, crossy
+
+    @numba.njit(**JIT_OPTIONS)
+    def dense_output(traj, t_out, iout, t, t_new, seg):
+        """Write the step's interpolant at the output times it covers; the next output index."""
+        hh = seg[8]
+        while iout < t_out.size and t_out[iout] <= t_new:
+            sfr = (t_out[iout] - t) / hh
+            traj[iout, 0] = hermite(sfr, seg[0], seg[1], seg[2], seg[3], hh)
+            traj[iout, 1] = hermite(sfr, seg[4], seg[5], seg[6], seg[7], hh)
+            iout += 1
+        return iout
+
+    @numba.njit(**JIT_OPTIONS)
+    def settling_time(band, outside, exit_t, exit_seg):
+        """The last entry into the band, refined in its step; -1 if outside at the end."""
+        if band == 0.0:
+            return 0.0
+        if outside:
+            return -1.0
+        if exit_t < 0.0:  # never outside
+            return 0.0
+        return exit_t + rodas.band_entry(exit_seg, band) * exit_seg[8]
+
+    @numba.njit(**JIT_OPTIONS)
+    def lane(p, c0, cfg, t_out, traj, met):
+        """Integrate one loop; its metrics go into ``met`` (and its trajectory into ``traj``)."""
+        ya, yb = c0[0], c0[1]
+        fa, fb = rhs_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        ext, signs = start_extrema(ya, yb, p)
+        band = cfg.band_fraction * max(abs(ya), abs(yb))
+        ua = np.zeros(6)
+        ub = np.zeros(6)
+        hstep = rodas.initial_step(ya, yb, fa, fb, cfg.rtol, cfg.atol, cfg.t_end)
+        t = 0.0
+        iout = 0
+        if cfg.store:
+            traj[0, 0] = ya
+            traj[0, 1] = yb
+            iout = 1
+        status, nsteps, nrej = _OK, 0, 0
+        outside = band > 0.0
+        exit_t, exit_seg = -1.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        while t < cfg.t_end * (1 - _END_RTOL):
+            if nsteps >= cfg.max_steps:
+                status = _TOO_MANY
+                break
+            hcur = min(hstep, cfg.t_end - t)
+            last_to_target = hcur == cfg.t_end - t
+            na, nb, ea, eb = step(ya, yb, fa, fb, p, hcur, ua, ub)
+            err = rodas.error_norm(ea, eb, ya, yb, na, nb, cfg.rtol, cfg.atol)
+            if not (math.isfinite(err) and math.isfinite(na) and math.isfinite(nb)):
+                nrej += 1
+                hstep = rodas.NONFINITE_SHRINK * hcur
+                if hstep < rodas.MIN_STEP_RELATIVE * max(1.0, t):
+                    status = _NON_FINITE
+                    break
+                continue
+            if err > 1.0:
+                nrej += 1
+                hstep = hcur * rodas.rejected_step_ratio(err)
+                continue
+            nsteps += 1
+            nfa, nfb = rhs_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+            seg = (ya, fa, na, nfa, yb, fb, nb, nfb, hcur)
+            t_new = cfg.t_end if last_to_target else t + hcur
+            if cfg.store:  # trajectory mode records the states only
+                iout = dense_output(traj, t_out, iout, t, t_new, seg)
+            else:
+                ext = track_extrema(ext, signs, seg, p)
+                now_outside = max(abs(na), abs(nb)) > band
+                if outside and not now_outside:
+                    exit_t, exit_seg = t, seg
+                outside = now_outside
+            t = t_new
+            ya, yb, fa, fb = na, nb, nfa, nfb
+            if abs(ya) > C1_LIMIT:
+                status = _LEFT
+                break
+            hstep = hcur * rodas.accepted_step_ratio(err)
+        settle = settling_time(band, outside, exit_t, exit_seg) if status == _OK else -1.0
+        met[_I_STATUS] = status
+        met[_I_NSTEPS] = nsteps
+        met[_I_NREJECT] = nrej
+        met[_I_SETTLE] = settle
+        for k in range(len(ext)):
+            met[_I_EXTREMA[k]] = ext[k]
+        met[_I_FINAL_C1] = ya
+        met[_I_FINAL_C3] = yb
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def run(params, c0, cfg, t_out, traj, met):
+        for i in numba.prange(params.shape[0]):
+            lane(params[i], c0[i], cfg, t_out, traj[i], met[i])
+
+    return run
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Results of :func:`simulate_batch` (the image closed loop, Eqs. 11 + 14).
+
+    Attributes
+    ----------
+    metrics : numpy.ndarray
+        ``(N, len(METRIC_COLUMNS))``; ``settling_time`` is NaN where the loop
+        did not settle (undefined), ``status`` a code of :data:`STATUS`.
+    trajectories : numpy.ndarray or None
+        ``(N, T, 2)`` values of ``(c1, c3)`` at ``t_out``, if requested.
+    t_out : numpy.ndarray or None
+        The output times.
+    """
+
+    metrics: np.ndarray
+    trajectories: np.ndarray | None
+    t_out: np.ndarray | None
+
+    def column(self, name: str) -> np.ndarray:
+        """One metric column by name (see :data:`METRIC_COLUMNS`; Eqs. 11, 14).
+
+        Parameters
+        ----------
+        name : str
+            A name of :data:`METRIC_COLUMNS`.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(N,)``.
+        """
+        return self.metrics[:, _COL[name]]
+
+    @property
+    def statuses(self) -> list[Status]:
+        """Each loop's :class:`.status.Status`."""
+        return [STATUS[int(code)] for code in self.column("status")]
+
+
+def simulate_batch(
+    params: np.ndarray,
+    c0: np.ndarray,
+    horizon: float,
+    *,
+    t_out: np.ndarray | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    settle_fraction: float | None = None,
+    max_steps: int | None = None,
+    threads: int | None = None,
+) -> BatchResult:
+    """Integrate N closed loops, Eqs. (11) + (14), with error control.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s`` per loop.
+    c0 : numpy.ndarray
+        ``(N, 2)``: initial ``(c1, c3)`` per loop.
+    horizon : float
+        Integration time, > 0.
+    t_out : numpy.ndarray, optional
+        Increasing output times in ``(0, horizon]`` (0 may be included); if
+        given, trajectories are returned at them.
+    rtol, atol : float, optional
+        Tolerances of the error control (per step, on ``c1`` and ``c3``);
+        defaults ``batch.rtol``, ``batch.atol`` (:mod:`..defaults`).
+    settle_fraction : float, optional
+        The settling band as a fraction of ``max(|c1(0)|, |c3(0)|)``;
+        default ``metrics.settle_fraction``.
+    max_steps : int, optional
+        Accepted steps per loop before giving up (``too_many_steps``);
+        default ``batch.max_steps``.
+    threads : int, optional
+        Threads (default: all of numba's).
+
+    Returns
+    -------
+    BatchResult
+        Metrics per loop, and trajectories if ``t_out`` was given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> res = simulate_batch(np.array([[0.1, 3.0, 10.0, 1.0, 1.0, 0.5]]), np.array([[1.0, 1.0]]), 20.0)
+    >>> res.statuses, round(float(res.column("settling_time")[0]), 2)
+    ([<Status.OK: 'ok'>], 7.31)
+    """
+    cfg_values = {
+        "rtol": get_default("batch.rtol", rtol),
+        "atol": get_default("batch.atol", atol),
+        "band_fraction": get_default("metrics.settle_fraction", settle_fraction),
+        "max_steps": get_default("batch.max_steps", max_steps),
+    }
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    c0 = np.ascontiguousarray(c0, dtype=np.float64)
+    n = params.shape[0]
+    if params.ndim != 2 or params.shape[1] != 6 or c0.shape != (n, 2):
+        raise ValueError(f"params must be (N, 6) and c0 (N, 2); got {params.shape} and {c0.shape}")
+    if not horizon > 0:
+        raise ValueError(f"horizon = {horizon!r}: must be > 0")
+    store = t_out is not None
+    if store:
+        t_req = np.asarray(t_out, dtype=np.float64)
+        has_zero = t_req.size > 0 and t_req[0] == 0.0
+        grid = t_req[1:] if has_zero else t_req
+        if grid.size == 0 or np.any(np.diff(grid) <= 0) or grid[0] <= 0 or grid[-1] > horizon:
+            raise ValueError("t_out must increase within (0, horizon]")
+        t_grid = np.ascontiguousarray(np.concatenate([[0.0], grid]))
+        traj = np.zeros((n, t_grid.size, 2))
+        kernel_out = t_grid
+        t_end = float(grid[-1])
+    else:
+        traj = np.zeros((n, 1, 2))
+        kernel_out = np.zeros(1)
+        t_end = float(horizon)
+    met = np.zeros((n, len(METRIC_COLUMNS)))
+    run = _kernel()
+    old = numba.get_num_threads()
+    numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+    cfg = IntegrationSettings(
+        t_end=t_end,
+        rtol=float(cfg_values["rtol"]),
+        atol=float(cfg_values["atol"]),
+        band_fraction=float(cfg_values["band_fraction"]),
+        max_steps=int(cfg_values["max_steps"]),
+        store=store,
+    )
+    try:
+        run(params, c0, cfg, kernel_out, traj, met)
+    finally:
+        numba.set_num_threads(old)
+    settle = met[:, _I_SETTLE]
+    settle[settle < 0] = np.nan  # undefined: did not settle
+    if store:
+        trajectories = traj if has_zero else traj[:, 1:, :]
+        return BatchResult(met, trajectories, t_req)
+    return BatchResult(met, None, None)

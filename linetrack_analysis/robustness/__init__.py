@@ -1,0 +1,23 @@
+"""Is it really robust? The paper's robustness claim, tested effect by effect, one module per study.
+
+The introduction of the paper rests on one claim: image-based control is
+robust to camera and robot calibration errors. The studies:
+
+1. :mod:`.calibration`: the law (14) with a wrong scale ``kappa f/h``.
+2. :mod:`.mounting`: a camera offset, yawed or tilted.
+3. :mod:`.measurement`: pixel noise, quantisation, a finite image on Eq. (6).
+4. :mod:`.sampling`: the loop closed once per frame, with latency.
+5. :mod:`.saturation`: a limit on ``|omega|``.
+6. :mod:`.image_loop`: the loop closed on rendered, extracted images.
+
+:mod:`.report` runs them all (:func:`run_all`); :mod:`.config` validates the
+settings; :mod:`.sampled` and :mod:`.continuous` are the two simulators the
+studies share. Every model is generated from the symbolic core (the perturbed
+law :func:`..symbolic.lyapunov.perturbed_control_law`), and every study works
+in line coordinates, so a rotated line gives the same figures.
+"""
+
+from .config import RobustnessConfig, RobustnessError, config_from_dict
+from .report import RobustnessReport, run_all
+
+__all__ = ["RobustnessConfig", "RobustnessError", "RobustnessReport", "config_from_dict", "run_all"]

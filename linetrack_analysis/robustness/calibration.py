@@ -1,0 +1,186 @@
+r"""Study 1, calibration: the law (14) with an estimate :math:`\hat f/\hat h = \kappa f/h`.
+
+With the estimate, Eq. (15) becomes
+:math:`\dot V = (1-\kappa)\,a K_3 c_1 c_3 - K_2 c_1^2` (``a = f s / h``),
+indefinite for :math:`\kappa \ne 1`: the Lyapunov proof no longer applies. The
+equilibrium stays :math:`c = 0`, and the linearisation keeps
+:math:`\mathrm{tr} A = -K_2/K_1 < 0` and :math:`\det A = \kappa a^2 K_3/K_1 > 0`:
+the loop is locally stable for every :math:`\kappa > 0`, with
+:math:`\zeta_\kappa = \zeta/\sqrt\kappa`. Simulations over :math:`\kappa` check
+convergence from the scenario's initial state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from ..numeric.scenario import Scenario
+from ..records import Record
+from ..symbolic import kinematics, lyapunov
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
+from .config import RobustnessConfig, space
+from .continuous import LoopFigures, loop_figures, run_continuous
+
+__all__ = [
+    "CalibrationRow",
+    "CalibrationStudy",
+    "calibration_analysis",
+    "calibration_symbolic",
+]
+
+
+@cache
+def calibration_symbolic() -> dict[str, sp.Expr]:
+    r"""What an estimate :math:`\hat f/\hat h = \kappa f/h` in Eq. (14) does to Eqs. (13)-(16).
+
+    Returns
+    -------
+    dict
+        ``law`` (Eq. 14 with the estimate), ``dV_dt`` (Eq. 13 along the true
+        Eq. 11), ``A`` (the linearisation), ``trace``, ``det``, ``zeta``,
+        ``equilibria`` (solutions of the closed loop = 0 on ``c1 = 0``).
+
+    Examples
+    --------
+    >>> calibration_symbolic()["det"]
+    K3*f**2*kappa*s**2/(K1*h**2)
+    """
+    law = lyapunov.perturbed_control_law().subs(omega_max, sp.oo)
+    vdot = sp.factor(sp.expand(lyapunov.lyapunov_derivative().subs(omega, law)))
+    loop = kinematics.image_dynamics().subs(omega, law)
+    A = loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0}).applyfunc(sp.simplify)
+    pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3, s)}
+    back = {v: k for k, v in pos.items()}
+    tr = sp.simplify(A.trace())
+    det = sp.factor(A.det())
+    zeta = sp.simplify((-tr / (2 * sp.sqrt(det))).xreplace(pos)).xreplace(back)
+    eq = [sp.simplify(r) for r in sp.solve(loop[0].subs(c1, 0).xreplace(pos), c3)]
+    return {
+        "law": sp.factor(law),
+        "dV_dt": vdot,
+        "A": A,
+        "trace": tr,
+        "det": det,
+        "zeta": zeta,
+        "equilibria": eq,
+    }
+
+
+@dataclass(frozen=True)
+class CalibrationRow(Record):
+    """One calibration ratio: linear damping and the nonlinear run (Eqs. 11, 14).
+
+    Attributes
+    ----------
+    kappa : float
+        ``(f^/h^)/(f/h)``.
+    zeta : float
+        Linear damping ratio ``zeta / sqrt(kappa)``.
+    max_re_pole : float
+        Largest real part of the linearisation's poles.
+    run : LoopFigures
+        The nonlinear run from the scenario's initial state.
+    """
+
+    kappa: float
+    zeta: float
+    max_re_pole: float
+    run: LoopFigures
+
+    @property
+    def converged(self) -> bool:
+        """Whether the run converged within its horizon."""
+        return self.run.converged
+
+
+@dataclass(frozen=True)
+class CalibrationStudy(Record):
+    """The calibration study (Eqs. 11, 13-15 with the estimate).
+
+    Attributes
+    ----------
+    symbolic : dict
+        :func:`calibration_symbolic` as sympy strings.
+    rows : tuple of CalibrationRow
+        One per ``kappa`` of the config.
+    kappa_converged : tuple of float or None
+        The smallest and largest ``kappa`` that converged; None if none did.
+    all_converged : bool
+        Every ``kappa`` converged.
+    """
+
+    symbolic: dict[str, str]
+    rows: tuple[CalibrationRow, ...]
+    kappa_converged: tuple[float, float] | None
+    all_converged: bool
+
+    def plot(self):
+        """Settling time, overshoot of ``y`` and linear damping against ``kappa`` (Eqs. 11, 14).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Two panels.
+        """
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(10, 3.6), layout="constrained")
+        a1, a2 = fig.subplots(1, 2)
+        k = [r.kappa for r in self.rows]
+        settle = [np.nan if r.run.settling_time is None else r.run.settling_time for r in self.rows]
+        a1.semilogx(k, settle, "o-")
+        a1.set(
+            xlabel="kappa = (f^/h^)/(f/h)",
+            ylabel="settling time [s]",
+            title="Calibration error: settling (nan = not within horizon)",
+        )
+        a2.semilogx(k, [r.run.overshoot_y or 0.0 for r in self.rows], "o-", label="overshoot of y")
+        a2.semilogx(k, [r.zeta for r in self.rows], "s--", label="linear zeta")
+        a2.axhline(1, color="0.5", lw=0.6)
+        a2.set(xlabel="kappa", title="Overshoot and damping")
+        a2.legend()
+        return fig
+
+
+def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStudy:
+    r"""Calibration error :math:`\kappa`: symbolic results and simulations over the range (Eqs. 11, 14, 15).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    cfg : RobustnessConfig
+        The kappa range.
+
+    Returns
+    -------
+    CalibrationStudy
+        The symbolic results, and per kappa the linear ``zeta`` and the
+        nonlinear convergence, settling and overshoot of ``y``.
+    """
+    sym = calibration_symbolic()
+    subs = {K1: sc.K1, K2: sc.K2, K3: sc.K3, f: sc.f, h: sc.h, s: sc.s}
+    A_of_kappa = sp.lambdify(kappa, sym["A"].subs(subs), "numpy")
+    zeta_of_kappa = sp.lambdify(kappa, sym["zeta"].subs(subs), "math")
+    rows = []
+    for k in space(cfg.kappa, log=True):
+        eig = np.linalg.eigvals(np.array(A_of_kappa(float(k)), dtype=float))
+        rows.append(
+            CalibrationRow(
+                kappa=float(k),
+                zeta=float(zeta_of_kappa(float(k))),
+                max_re_pole=float(eig.real.max()),
+                run=loop_figures(run_continuous(sc, kappa=float(k)), sc),
+            )
+        )
+    ok = [r.kappa for r in rows if r.converged]
+    return CalibrationStudy(
+        symbolic={k: sp.sstr(v) for k, v in sym.items()},
+        rows=tuple(rows),
+        kappa_converged=(min(ok), max(ok)) if ok else None,
+        all_converged=len(ok) == len(rows),
+    )

@@ -1,0 +1,128 @@
+r"""The continuous image loop with the perturbed law, integrated by CVODES, and its figures.
+
+The calibration and the saturation studies run the same closed loop: Eq. (11)
+with the law that a robot computes,
+:func:`..symbolic.lyapunov.perturbed_control_law` (a scale estimate
+:math:`\kappa f/h`, a limit :math:`|\omega| \le \omega_{max}`), generated once
+as a CasADi function (:func:`..numeric.casadi_model.perturbed_image_closed_loop`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..defaults import get_default
+from ..numeric import casadi_model, closed_loop, metrics, simulation
+from ..numeric.scenario import Scenario
+from ..numeric.status import Status
+from ..records import INTERNAL, Record
+
+__all__ = ["ContinuousRun", "LoopFigures", "loop_figures", "run_continuous"]
+
+
+@dataclass(frozen=True)
+class ContinuousRun:
+    """A CVODES run of the perturbed image loop (Eqs. 11 + 14).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Output times.
+    c : numpy.ndarray
+        ``(2, n)`` coefficients ``(c1, c3)``.
+    status : Status
+        ``ok`` or ``integration_failed``.
+    """
+
+    t: np.ndarray
+    c: np.ndarray
+    status: Status
+
+
+def run_continuous(
+    sc: Scenario, *, kappa: float = 1.0, omega_max: float | None = None
+) -> ContinuousRun:
+    """Integrate Eq. (11) closed by the perturbed Eq. (14) from the scenario's initial pose.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop, its horizon and output sampling.
+    kappa : float
+        Calibration ratio ``(f^/h^)/(f/h)`` of the law.
+    omega_max : float, optional
+        Saturation of ``omega`` (none by default).
+
+    Returns
+    -------
+    ContinuousRun
+        The record; CVODES at ``robustness.rtol``/``robustness.atol``.
+    """
+    t = np.linspace(0.0, sc.horizon, sc.n_samples)
+    c0 = np.array(simulation.initial_coefficients(sc))
+    p = [sc.params[sym.name] for sym in casadi_model.PARAMS]
+    e = [kappa, math.inf if omega_max is None else omega_max]
+    traj, status, _ = simulation.integrate(
+        casadi_model.perturbed_image_closed_loop(),
+        c0,
+        [p, e],
+        t,
+        get_default("robustness.rtol"),
+        get_default("robustness.atol"),
+    )
+    return ContinuousRun(t=t[: traj.shape[1]], c=traj, status=status)
+
+
+@dataclass(frozen=True)
+class LoopFigures(Record):
+    """How a continuous run went (definitions in :mod:`..numeric.metrics`; Eqs. 4, 11, 14).
+
+    Attributes
+    ----------
+    converged : bool
+        ``ok`` and settled into the band within the record.
+    settling_time : float or None
+        Entry into the band for good; None if not settled.
+    overshoot_y : float or None
+        Overshoot of the lateral offset ``y``.
+    final_norm : float
+        ``max(|c1|, |c3|)`` at the last sample.
+    status : Status
+        How the record ended.
+    """
+
+    converged: bool
+    settling_time: float | None
+    overshoot_y: float | None
+    final_norm: float
+    status: Status = field(default=Status.OK, metadata=INTERNAL)
+
+
+def loop_figures(run: ContinuousRun, sc: Scenario) -> LoopFigures:
+    """Settling, overshoot of ``y`` and the final size of a continuous run (Eqs. 4, 11, 14).
+
+    Parameters
+    ----------
+    run : ContinuousRun
+        From :func:`run_continuous`.
+    sc : Scenario
+        ``f``, ``h`` and the settling band.
+
+    Returns
+    -------
+    LoopFigures
+        The figures.
+    """
+    yv = closed_loop.lateral_offset(run.c[0], run.c[1], sc.f, sc.h)
+    ok = run.status == Status.OK
+    settle = metrics.settling_time(run.t, run.c, sc.settle_fraction) if ok else None
+    return LoopFigures(
+        converged=ok and settle is not None,
+        settling_time=settle,
+        overshoot_y=metrics.overshoot(yv),
+        final_norm=float(np.abs(run.c[:, -1]).max()),
+        status=run.status,
+    )

@@ -1,0 +1,106 @@
+"""Study 3, measurement: pixel noise, quantisation and a finite image on the two points of Eq. (6).
+
+Three views of the same noise: the first-order propagation through the
+Jacobian of Eq. (6) at the line's equilibrium, a Monte Carlo spread of
+``(c1, c3)`` there, and the steady spread of ``y`` and ``theta`` in the sampled
+closed loop (with the camera's latency), whose record also says whether the
+line stayed in view.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from ..numeric import closed_loop
+from ..numeric.scenario import Scenario
+from ..numeric.status import Status
+from ..records import Record
+from ..symbolic import geometry
+from ..symbolic.symbols import u1, u2, v1, v2
+from .config import RobustnessConfig
+from .sampled import Camera, measure_pose, reference_columns, simulate_sampled
+
+__all__ = ["MeasurementStudy", "measurement_analysis"]
+
+
+@dataclass(frozen=True)
+class MeasurementStudy(Record):
+    """The measurement study (Eq. 6 with noise, in open and closed loop).
+
+    Attributes
+    ----------
+    sigma_image_m : float
+        Noise on each image coordinate [m on the image plane].
+    predicted_std_c1_c3 : tuple of float
+        First-order standard deviations of ``(c1, c3)`` through Eq. (6).
+    monte_carlo_std_c1_c3 : tuple of float
+        The same, from ``monte_carlo_draws`` noisy measurements.
+    closed_loop_status : Status
+        How the sampled closed loop ended.
+    line_in_view : bool
+        The line stayed in the image for the whole run.
+    steady_std_y_m, steady_std_theta_rad : float or None
+        Spread of ``y`` and ``theta`` over the second half of the run; None if
+        the line was lost.
+    field_of_view_half_m : tuple of float
+        Half the floor area the image covers, along and across the heading [m].
+    """
+
+    sigma_image_m: float
+    predicted_std_c1_c3: tuple[float, float]
+    monte_carlo_std_c1_c3: tuple[float, float]
+    closed_loop_status: Status
+    line_in_view: bool
+    steady_std_y_m: float | None
+    steady_std_theta_rad: float | None
+    field_of_view_half_m: tuple[float, float]
+
+
+def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStudy:
+    """Noise, quantisation and field of view on the points of Eq. (6), open and closed loop.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    cfg : RobustnessConfig
+        Camera resolution, pixel size, noise, frame rate, latency and draws.
+
+    Returns
+    -------
+    MeasurementStudy
+        The predicted and Monte Carlo spread of ``c1, c3`` at the equilibrium,
+        the steady-state spread of ``y`` and ``theta`` in closed loop, and
+        whether the line stays in view.
+    """
+    obs = geometry.two_point_observation()
+    jac = obs.jacobian(sp.Matrix([u1, v1, u2, v2]))
+    sig = cfg.noise_px * cfg.pixel_size
+    ua, ub = reference_columns(sc)
+    Jn = np.array(jac.subs({u1: ua, v1: 0.0, u2: ub, v2: 0.0}).tolist(), dtype=float)
+    predicted = np.sqrt(np.diag(sig**2 * Jn @ Jn.T))
+    rng = np.random.default_rng(cfg.seed)
+    noisy = Camera(noise_px=cfg.noise_px, pixel_size=cfg.pixel_size, quantise=False)
+    on_line = np.zeros(3)
+    samples = np.array(
+        [measure_pose(on_line, sc, noisy, rng) for _ in range(cfg.monte_carlo_draws)]
+    )
+    camera = Camera(noise_px=cfg.noise_px, pixel_size=cfg.pixel_size, resolution=cfg.resolution)
+    run = simulate_sampled(sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed)
+    half_t = run.t >= sc.horizon / 2
+    in_view = run.status == Status.OK
+    half_w, half_h = camera.half_extent
+    along, across = closed_loop.back_project(half_w, half_h, (0.0, 0.0, 0.0), sc.f, sc.h)
+    return MeasurementStudy(
+        sigma_image_m=sig,
+        predicted_std_c1_c3=tuple(float(v) for v in predicted),
+        monte_carlo_std_c1_c3=tuple(float(v) for v in samples.std(axis=0)),
+        closed_loop_status=run.status,
+        line_in_view=in_view,
+        steady_std_y_m=float(run.q[half_t, 1].std()) if in_view else None,
+        steady_std_theta_rad=float(run.q[half_t, 2].std()) if in_view else None,
+        field_of_view_half_m=(abs(float(along)), abs(float(across))),
+    )

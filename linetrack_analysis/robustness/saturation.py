@@ -1,0 +1,107 @@
+"""Study 5, saturation: a limit on ``|omega|`` in Eq. (14); where does convergence survive?
+
+The continuous image loop with the clipped law
+(:func:`..symbolic.lyapunov.perturbed_control_law`), integrated by CVODES
+over the config's range of limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..numeric import simulation
+from ..numeric.scenario import Scenario
+from ..records import Record
+from .config import RobustnessConfig, space
+from .continuous import LoopFigures, loop_figures, run_continuous
+
+__all__ = ["SaturationRow", "SaturationStudy", "saturation_analysis"]
+
+
+@dataclass(frozen=True)
+class SaturationRow(Record):
+    """One actuator limit and the run under it (Eqs. 11 + 14 clipped).
+
+    Attributes
+    ----------
+    omega_max : float
+        The limit [rad/s].
+    run : LoopFigures
+        The run from the scenario's initial state.
+    """
+
+    omega_max: float
+    run: LoopFigures
+
+
+@dataclass(frozen=True)
+class SaturationStudy(Record):
+    """The saturation study (Eqs. 11 + 14 with ``|omega| <= omega_max``).
+
+    Attributes
+    ----------
+    rows : tuple of SaturationRow
+        One per limit of the config.
+    min_converging_omega_max : float or None
+        The smallest limit whose run converged within the horizon; None if none did.
+    unsaturated_peak_omega : float
+        Peak ``|omega|`` of the unsaturated world-model run [rad/s].
+    """
+
+    rows: tuple[SaturationRow, ...]
+    min_converging_omega_max: float | None
+    unsaturated_peak_omega: float
+
+    def plot(self):
+        """Settling time against the limit (Eqs. 11 + 14 clipped).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            One panel.
+        """
+        from matplotlib.figure import Figure
+
+        fig = Figure(figsize=(6.4, 3.6), layout="constrained")
+        ax = fig.add_subplot()
+        ax.semilogx(
+            [r.omega_max for r in self.rows],
+            [np.nan if r.run.settling_time is None else r.run.settling_time for r in self.rows],
+            "o-",
+        )
+        ax.set(
+            xlabel="omega_max [rad/s]",
+            ylabel="settling time [s]",
+            title="Saturation of omega (nan = not converged)",
+        )
+        return fig
+
+
+def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
+    """A limit on |omega| in Eq. (14): where does convergence survive? (CVODES, continuous.)
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    cfg : RobustnessConfig
+        The omega_max range.
+
+    Returns
+    -------
+    SaturationStudy
+        Per limit, convergence, settling and overshoot of ``y``; the smallest
+        limit that converges; the unsaturated peak |omega|.
+    """
+    rows = tuple(
+        SaturationRow(float(w), loop_figures(run_continuous(sc, omega_max=float(w)), sc))
+        for w in space(cfg.omega_max, log=True)
+    )
+    ok = [r.omega_max for r in rows if r.run.converged]
+    return SaturationStudy(
+        rows=rows,
+        min_converging_omega_max=min(ok) if ok else None,
+        unsaturated_peak_omega=float(np.abs(simulation.simulate(sc).omega).max()),
+    )

@@ -1,0 +1,117 @@
+"""The dependency tiers: each subpackage imports only from the ones before it, and the symbolic
+tier runs with the heavy libraries absent."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "linetrack_analysis"
+#: Each tier and what it may import from the package (besides itself).
+ALLOWED = {
+    "symbolic": set(),
+    "paper": {"symbolic"},
+    "numeric": {"symbolic", "defaults", "records", "files"},
+    "robustness": {"symbolic", "numeric", "defaults", "records", "files"},
+    "publish": {"symbolic", "paper", "numeric", "robustness", "defaults", "records", "files"},
+}
+TOP_LEVEL = {"defaults", "records", "files"}  # standard library only
+
+
+def _package_imports(source: str, tier: str | None) -> set[str]:
+    """The first component below ``linetrack_analysis`` of every import in a module's source."""
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 0:
+                parts = (node.module or "").split(".")
+                if parts[0] == "linetrack_analysis" and len(parts) > 1:
+                    found.add(parts[1])
+            elif node.level == 1 and tier is None and node.module:
+                found.add(node.module.split(".")[0])
+            elif node.level == 2:
+                found.add((node.module or "").split(".")[0] or "<package>")
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "linetrack_analysis" and len(parts) > 1:
+                    found.add(parts[1])
+    return found
+
+
+@pytest.mark.parametrize("tier", sorted(ALLOWED))
+def test_each_tier_imports_only_from_the_tiers_before_it(tier):
+    for path in sorted((PACKAGE / tier).glob("*.py")):
+        used = _package_imports(path.read_text(encoding="utf-8"), tier) - {tier}
+        assert used <= ALLOWED[tier], f"{path.name} imports {sorted(used - ALLOWED[tier])}"
+
+
+def test_the_shared_top_level_modules_use_the_standard_library_only():
+    for name in TOP_LEVEL:
+        tree = ast.parse((PACKAGE / f"{name}.py").read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import | ast.ImportFrom):
+                mods = (
+                    [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
+                )
+                for mod in mods:
+                    root = (mod or "").split(".")[0]
+                    assert root in sys.stdlib_module_names or root == "__future__", (name, mod)
+
+
+def test_the_layer_check_would_catch_an_upward_import():
+    assert _package_imports("from ..numeric import sweep\n", "symbolic") == {"numeric"}
+    assert _package_imports("from linetrack_analysis.publish import plots\n", "numeric") == {
+        "publish"
+    }
+    assert _package_imports("from . import geometry\n", "symbolic") == set()
+
+
+def test_the_symbolic_tier_and_check_run_without_the_heavy_libraries():
+    """``linetrack check`` needs sympy and numpy only: casadi, numba, control, scipy are blocked."""
+    code = textwrap.dedent(
+        """
+        import importlib.abc, sys
+        BLOCKED = {"casadi", "numba", "control", "scipy", "matplotlib", "skimage", "nbformat"}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError(f"blocked: {name}")
+                return None
+        sys.meta_path.insert(0, Block())
+        import pkgutil, importlib
+        import linetrack_analysis.symbolic as sym, linetrack_analysis.paper as paper
+        for pkg in (sym, paper):
+            for m in pkgutil.iter_modules(pkg.__path__, pkg.__name__ + "."):
+                importlib.import_module(m.name)
+        from linetrack_analysis.cli import main
+        import contextlib, io
+        with contextlib.redirect_stdout(io.StringIO()):
+            status = main(["check", "--json"])
+        loaded = BLOCKED & {m.split(".")[0] for m in sys.modules}
+        print(status, sorted(loaded))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "0 []"
+
+
+def test_a_blocked_import_is_really_blocked():
+    code = (
+        "import importlib.abc, sys\n"
+        "class B(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] == 'casadi': raise ImportError('blocked')\n"
+        "sys.meta_path.insert(0, B())\n"
+        "import linetrack_analysis.numeric.casadi_model\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert proc.returncode != 0 and "blocked" in proc.stderr
