@@ -23,8 +23,9 @@ from the tiers above it in this list:
 ``publish`` (``analysis`` for plots, ``notebooks`` for notebooks and PDFs)
     figures, executed notebooks, the report.
 
-Beside them: :mod:`.defaults` (the one table of defaults), :mod:`.files`
-(atomic writes) and :mod:`.cli` (the ``linetrack`` command). The Section VII
+Beside them: :mod:`.defaults` (the one table of defaults), :mod:`.records`
+(typed results and their strict JSON), :mod:`.files` (atomic writes) and
+:mod:`.cli` (the ``linetrack`` command). The Section VII
 problems get subpackages of their own beside ``robustness``. The repository's
 bootstrap (``tools/environment.py``) is not part of the installed package.
 

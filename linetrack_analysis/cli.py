@@ -52,7 +52,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     report = verify()
     if args.json:
-        print(json.dumps(report.to_json(), indent=2))
+        print(_dumps(report))
     else:
         width = max(len(c.verdict) for c in report.comparisons)
         print(f"{'Eq.':>5}  {'verdict':<{width}}  note")
@@ -88,18 +88,19 @@ def _scenario(path: str | None):
 
 
 def _cmd_linearize(args: argparse.Namespace) -> int:
+    import sympy as sp
+
     from .numeric.linearization import linearize
 
     scenario = _scenario(args.scenario)
     lin = linearize(scenario)
     if args.json:
-        print(json.dumps(lin.to_json(), indent=2))
+        print(_dumps(lin))
         return 0
-    data = lin.to_json()
     print(f"scenario: {scenario.name}")
     print("A (symbolic) =")
-    for row in data["A_symbolic"]:
-        print("  [" + ", ".join(f"{e:>16}" for e in row) + "]")
+    for row in lin.A_symbolic.tolist():
+        print("  [" + ", ".join(f"{sp.sstr(e):>16}" for e in row) + "]")
     print("A =")
     for row in lin.A:
         print("  [" + ", ".join(f"{e:16.10g}" for e in row) + "]")
@@ -167,7 +168,7 @@ def _write_simulation(result, out: Path) -> list[Path]:
 
 def _print_summary(summary) -> None:
     fin = summary.final
-    print(f"scenario: {summary.scenario}   status: {summary.status} {summary.message}")
+    print(f"scenario: {summary.scenario}   status: {summary.status} {summary.message or ''}")
     print(
         f"final (t = {fin.t:g} s): x = {fin.x:.6g}, y = {fin.y:.3e}, theta = {fin.theta:.3e}, "
         f"c1 = {fin.c1:.3e}, c3 = {fin.c3:.3e}"

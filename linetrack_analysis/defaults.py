@@ -36,8 +36,12 @@ DEFAULTS: dict[str, Any] = {
     "batch.rtol": 1e-8,
     "batch.atol": 5e-10,
     "batch.max_steps": 200_000,
+    # -- the model's domain: |theta| < pi/2 - margin relative to the line (|c1| < cot(margin))
+    "model.domain_margin": 1e-6,
     # -- settling: the band as a fraction of the initial size (numeric.metrics, numeric.batch)
     "metrics.settle_fraction": 0.02,
+    # -- a sampled V counts as non-increasing up to this relative rise (integration noise)
+    "metrics.monotone_rtol": 1e-9,
     # -- the tight-tolerance reference every fast path is checked against (CVODES)
     "reference.rtol": 1e-12,
     "reference.atol": 1e-14,
@@ -78,6 +82,10 @@ DEFAULTS: dict[str, Any] = {
     "robustness.ransac_trials": 200,
     "robustness.mounting_span_h": 2.0,
     "robustness.mounting_grid": 401,
+    "robustness.mounting_xtol": 1e-14,
+    "robustness.frame_rate_bisections": 60,
+    "robustness.min_line_pixels": 10,
+    "robustness.ransac_residual_px": 2.0,
 }
 
 #: The live table: change a value here to change every later default lookup.

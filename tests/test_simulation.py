@@ -12,6 +12,7 @@ import pytest
 import sympy as sp
 
 from linetrack_analysis.cli import main
+from linetrack_analysis.defaults import get_default
 from linetrack_analysis.numeric import simulation as S
 from linetrack_analysis.numeric.scenario import paper_scenario, scenario_from_dict
 from linetrack_analysis.paper.forms import printed
@@ -115,7 +116,8 @@ def test_domain_exit_is_detected():
     c = np.vstack([-np.tan(np.clip(rel, -1.5707, 1.5707)), np.zeros(n)])
     states = np.ones((5, n))
     end = S.domain_end(rel, c, states)
-    assert 0 < end < n and abs(rel[end - 1]) < math.pi / 2 <= abs(rel[end]) + S.DOMAIN_MARGIN
+    margin = get_default("model.domain_margin")
+    assert 0 < end < n and abs(rel[end - 1]) < math.pi / 2 <= abs(rel[end]) + margin
     states[2, 3] = np.nan
     assert S.domain_end(np.zeros(n), np.zeros((2, n)), states) == 3
 

@@ -26,13 +26,14 @@ Two modes (each does only its own work):
 metrics only
     steps are free; along the way each loop records its peaks, how far it
     crosses zero (c1, c3, y; theta follows from c1), the peak :math:`|\omega|`
-    and the settling time (the last exit from the band, refined on the cubic
+    and the settling time (the last entry into the band, refined on the cubic
     Hermite interpolant of the step). Extremes between steps are found on the
     same interpolant. Memory is O(N).
 
 Status codes per loop are the indices of :data:`.status.BATCH_CODES`: ``ok``,
-``too_many_steps``, ``left_domain`` (:math:`|c_1| >` :data:`C1_LIMIT`, i.e.
-:math:`|\theta| \to \pi/2`), ``non_finite``; :attr:`BatchResult.statuses`
+``too_many_steps``, ``left_domain`` (:math:`|c_1| > \cot m`, i.e.
+:math:`|\theta| > \pi/2 - m` with ``m = model.domain_margin`` of the defaults),
+``non_finite``; :attr:`BatchResult.statuses`
 gives them as :class:`.status.Status`.
 """
 
@@ -55,7 +56,6 @@ from .rodas import JIT_OPTIONS
 from .status import BATCH_CODES, Status
 
 __all__ = [
-    "C1_LIMIT",
     "EXTREMA",
     "METRIC_COLUMNS",
     "STATUS",
@@ -84,8 +84,6 @@ METRIC_COLUMNS = (
 )
 #: The running extrema of a loop, in the order the kernel carries them.
 EXTREMA = ("peak_c1", "peak_c3", "peak_y", "peak_omega", "cross_c1", "cross_c3", "cross_y")
-#: A loop with ``|c1|`` above this has left the model's domain (``|theta| -> pi/2``).
-C1_LIMIT = 1e6
 #: The relative shortfall of ``t`` below ``t_end`` at which the integration stops.
 _END_RTOL = 1e-15
 _ARGS = (c1, c3, K1, K2, K3, f, h, s)
@@ -126,6 +124,7 @@ def _kernel():
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
     step = rodas.make_rodas4_step(rhs_fn, jac_fn)
     sign = numba.njit(**JIT_OPTIONS)(_sign)
+    c1_limit = 1.0 / math.tan(get_default("model.domain_margin"))  # a compile-time constant
     hermite, hermite_span, hermite_zero = rodas.hermite, rodas.hermite_span, rodas.hermite_zero
 
     @numba.njit(**JIT_OPTIONS)
@@ -236,7 +235,7 @@ def _kernel():
                 outside = now_outside
             t = t_new
             ya, yb, fa, fb = na, nb, nfa, nfb
-            if abs(ya) > C1_LIMIT:
+            if abs(ya) > c1_limit:
                 status = _LEFT
                 break
             hstep = hcur * rodas.accepted_step_ratio(err)

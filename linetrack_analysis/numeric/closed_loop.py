@@ -58,6 +58,7 @@ __all__ = [
     "back_project",
     "coefficients_of_pose",
     "control_law",
+    "heading",
     "lateral_offset",
     "observe",
     "project",
@@ -133,6 +134,32 @@ def lateral_offset(c1_, c3_, f_, h_):
     2.0
     """
     return _lateral_offset()(c1_, c3_, f_, h_)
+
+
+@cache
+def _heading():
+    return sp.lambdify((c1,), kinematics.pose_from_image()[theta], "numpy")
+
+
+def heading(c1_):
+    """The heading relative to the line from the image gradient: Eq. (3) inverted.
+
+    Parameters
+    ----------
+    c1_ : float or numpy.ndarray
+        The image coefficient ``c1``.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        ``theta`` [rad], elementwise, in ``(-pi/2, pi/2)``.
+
+    Examples
+    --------
+    >>> round(float(heading(1.0)), 6)  # c1 = -tan(theta)
+    -0.785398
+    """
+    return _heading()(c1_)
 
 
 @cache

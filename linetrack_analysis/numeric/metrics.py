@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..defaults import get_default
+
 __all__ = ["monotone_nonincreasing", "overshoot", "peak", "settling_time"]
 
 
@@ -70,7 +72,9 @@ def peak(z: np.ndarray) -> float:
     return float(np.abs(z).max())
 
 
-def settling_time(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) -> float | None:
+def settling_time(
+    t: np.ndarray, signals: np.ndarray, fraction: float | None = None
+) -> float | None:
     """First time after which ``max_i |signals[i]|`` stays inside the band.
 
     Parameters
@@ -79,8 +83,9 @@ def settling_time(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) ->
         Sample times, shape ``(n,)``, increasing.
     signals : numpy.ndarray
         Shape ``(m, n)`` (or ``(n,)`` for one signal).
-    fraction : float
-        The band as a fraction of the initial infinity norm, in (0, 1).
+    fraction : float, optional
+        The band as a fraction of the initial infinity norm, in (0, 1);
+        default ``metrics.settle_fraction``.
 
     Returns
     -------
@@ -90,6 +95,7 @@ def settling_time(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) ->
     """
     t = np.asarray(t, dtype=float)
     sig = np.atleast_2d(np.asarray(signals, dtype=float))
+    fraction = get_default("metrics.settle_fraction", fraction)
     if not 0 < fraction < 1:
         raise ValueError(f"fraction = {fraction!r}: must be in (0, 1)")
     if sig.shape[1] != t.size or t.size == 0:
@@ -105,15 +111,16 @@ def settling_time(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) ->
     return float(t[last + 1])
 
 
-def monotone_nonincreasing(v: np.ndarray, rtol: float = 1e-9) -> tuple[bool, float]:
+def monotone_nonincreasing(v: np.ndarray, rtol: float | None = None) -> tuple[bool, float]:
     """Whether a sampled signal never increases, up to a relative tolerance.
 
     Parameters
     ----------
     v : numpy.ndarray
         Samples, e.g. of the Lyapunov function (Eq. 12) along a run.
-    rtol : float
-        Increases up to ``rtol * max |v|`` are integration noise.
+    rtol : float, optional
+        Increases up to ``rtol * max |v|`` are integration noise; default
+        ``metrics.monotone_rtol``.
 
     Returns
     -------
@@ -124,7 +131,7 @@ def monotone_nonincreasing(v: np.ndarray, rtol: float = 1e-9) -> tuple[bool, flo
     if v.size < 2:
         return True, 0.0
     rise = float(max(0.0, np.diff(v).max()))
-    return rise <= rtol * float(np.abs(v).max()), rise
+    return rise <= get_default("metrics.monotone_rtol", rtol) * float(np.abs(v).max()), rise
 
 
 def overshoot_batch(z: np.ndarray) -> np.ndarray:
@@ -148,7 +155,9 @@ def overshoot_batch(z: np.ndarray) -> np.ndarray:
     return np.where(z0 == 0, np.nan, out)
 
 
-def settling_time_batch(t: np.ndarray, signals: np.ndarray, fraction: float = 0.02) -> np.ndarray:
+def settling_time_batch(
+    t: np.ndarray, signals: np.ndarray, fraction: float | None = None
+) -> np.ndarray:
     """:func:`settling_time` for many vector signals at once.
 
     Parameters
@@ -157,8 +166,8 @@ def settling_time_batch(t: np.ndarray, signals: np.ndarray, fraction: float = 0.
         ``(T,)`` sample times.
     signals : numpy.ndarray
         ``(N, m, T)``.
-    fraction : float
-        The band, in (0, 1).
+    fraction : float, optional
+        The band, in (0, 1); default ``metrics.settle_fraction``.
 
     Returns
     -------
@@ -166,7 +175,7 @@ def settling_time_batch(t: np.ndarray, signals: np.ndarray, fraction: float = 0.
         ``(N,)`` settling times; NaN where the last sample is outside the band.
     """
     norm = np.abs(np.asarray(signals, dtype=float)).max(axis=1)
-    band = fraction * norm[:, :1]
+    band = get_default("metrics.settle_fraction", fraction) * norm[:, :1]
     outside = norm > band
     rev_first = np.argmax(outside[:, ::-1], axis=1)
     last = norm.shape[1] - 1 - rev_first

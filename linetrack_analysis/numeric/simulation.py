@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 import sympy as sp
 
+from ..defaults import get_default
 from ..files import atomic_write
 from ..records import Record
 from ..symbolic import kinematics
@@ -36,7 +37,6 @@ from .scenario import Scenario
 from .status import Status
 
 __all__ = [
-    "DOMAIN_MARGIN",
     "STATUSES",
     "FinalState",
     "InitialState",
@@ -52,8 +52,6 @@ __all__ = [
     "write_csv",
 ]
 
-#: The model's domain is |theta| < pi/2 - DOMAIN_MARGIN (|c1| < cot(DOMAIN_MARGIN)).
-DOMAIN_MARGIN = 1e-6
 #: Possible values of :attr:`SimulationResult.status`.
 STATUSES = (Status.OK, Status.LEFT_DOMAIN, Status.INTEGRATION_FAILED)
 CSV_COLUMNS = ("t", "x", "y", "theta", "c1", "c3", "omega", "V")
@@ -168,7 +166,11 @@ def integrate(
 
 
 def reference_image_trajectories(
-    params: np.ndarray, c0: np.ndarray, t: np.ndarray, rtol: float = 1e-12, atol: float = 1e-14
+    params: np.ndarray,
+    c0: np.ndarray,
+    t: np.ndarray,
+    rtol: float | None = None,
+    atol: float | None = None,
 ) -> tuple[np.ndarray, list[str]]:
     """Tight-tolerance CVODES trajectories of the image loop, Eqs. (11) + (14), one loop at a time.
 
@@ -182,8 +184,8 @@ def reference_image_trajectories(
         ``(N, 2)``: initial ``(c1, c3)``.
     t : numpy.ndarray
         Output times, starting at 0.
-    rtol, atol : float
-        CVODES tolerances.
+    rtol, atol : float, optional
+        CVODES tolerances; defaults ``reference.rtol``, ``reference.atol``.
 
     Returns
     -------
@@ -191,6 +193,8 @@ def reference_image_trajectories(
         ``(trajectories (N, len(t), 2), statuses)``; a failed loop is NaN
         from the failure on and its status says why.
     """
+    rtol = get_default("reference.rtol", rtol)
+    atol = get_default("reference.atol", atol)
     out = np.full((params.shape[0], t.size, 2), np.nan)
     statuses = []
     fn = casadi_model.image_closed_loop()
@@ -272,7 +276,7 @@ class SimulationResult:
         return SimulationSummary(
             scenario=sc.name,
             status=self.status,
-            message=self.message,
+            message=self.message or None,
             samples=int(self.t.size),
             initial=InitialState(c1=float(self.c1[0]), c3=float(self.c3[0]), V=float(self.V[0])),
             final=FinalState(
@@ -377,8 +381,8 @@ class SimulationSummary(Record):
         The scenario's name.
     status : Status
         How the record ended.
-    message : str
-        Why it ended early, if it did.
+    message : str or None
+        Why it ended early; None if it did not.
     samples : int
         Samples recorded.
     initial : InitialState
@@ -405,7 +409,7 @@ class SimulationSummary(Record):
 
     scenario: str
     status: Status
-    message: str
+    message: str | None
     samples: int
     initial: InitialState
     final: FinalState
@@ -426,9 +430,9 @@ def domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -
     ----------
     rel_theta : numpy.ndarray
         ``(n,)`` heading relative to the line; inside means
-        ``|theta| < pi/2 - DOMAIN_MARGIN``.
+        ``|theta| < pi/2 - margin`` (``model.domain_margin`` of the defaults).
     image_c : numpy.ndarray
-        ``(2, n)`` image coefficients; inside means ``|c1| < cot(DOMAIN_MARGIN)``.
+        ``(2, n)`` image coefficients; inside means ``|c1| < cot(margin)``.
     states : numpy.ndarray
         ``(m, n)`` every other recorded signal; all must be finite.
 
@@ -443,8 +447,9 @@ def domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -
     2
     """
     bad = ~np.isfinite(states).all(axis=0) | ~np.isfinite(image_c).all(axis=0)
-    bad |= np.abs(rel_theta) >= math.pi / 2 - DOMAIN_MARGIN
-    bad |= np.abs(image_c[0]) >= 1 / math.tan(DOMAIN_MARGIN)
+    margin = get_default("model.domain_margin")
+    bad |= np.abs(rel_theta) >= math.pi / 2 - margin
+    bad |= np.abs(image_c[0]) >= 1 / math.tan(margin)
     idx = np.nonzero(bad)[0]
     return int(idx[0]) if idx.size else states.shape[1]
 

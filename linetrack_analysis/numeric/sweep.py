@@ -567,8 +567,9 @@ def _nonlinear_metrics(
     with np.errstate(divide="ignore", invalid="ignore"):
         os_c1 = np.where(c0[:, 0] != 0, col("cross_c1") / np.abs(c0[:, 0]), np.nan)
         os_c3 = np.where(c0[:, 1] != 0, col("cross_c3") / np.abs(c0[:, 1]), np.nan)
-        theta0 = np.arctan(np.abs(c0[:, 0]))
-        os_theta = np.where(theta0 != 0, np.arctan(col("cross_c1")) / theta0, np.nan)
+        theta0 = np.abs(closed_loop.heading(c0[:, 0]))
+        across = np.abs(closed_loop.heading(col("cross_c1")))  # theta is monotone in c1
+        os_theta = np.where(theta0 != 0, across / theta0, np.nan)
         y0 = closed_loop.lateral_offset(c0[:, 0], c0[:, 1], scenario.f, scenario.h)
         os_y = np.where(y0 != 0, col("cross_y") / np.abs(y0), np.nan)
     return {

@@ -24,7 +24,6 @@ __all__ = [
     "plot_lyapunov_and_input",
     "plot_path",
     "plot_pole_paths",
-    "plot_robustness",
     "plot_sign_map",
     "plot_sweep_heatmaps",
     "save_figure",
@@ -338,19 +337,3 @@ def plot_sign_map(extent: float = 3.0, n: int = 301) -> Figure:
         fig.colorbar(mesh, ax=ax)
     axes[0].set_ylabel("c3")
     return fig
-
-
-def plot_robustness(report) -> list[tuple[str, Figure]]:
-    """The figures behind ``linetrack robustness``, one per study (Eqs. 6, 10-16 perturbed).
-
-    Parameters
-    ----------
-    report : RobustnessReport
-        From :func:`linetrack_analysis.robustness.run_all`.
-
-    Returns
-    -------
-    list of tuple
-        ``(file name, figure)``: calibration, mounting, sampling, saturation, image loop.
-    """
-    return report.plots()

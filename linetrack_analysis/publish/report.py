@@ -28,7 +28,7 @@ def render_markdown(report: VerificationReport) -> str:
     Parameters
     ----------
     report : VerificationReport
-        From :func:`linetrack_analysis.verification.verify`.
+        From :func:`linetrack_analysis.paper.verification.verify`.
 
     Returns
     -------

@@ -73,7 +73,8 @@ def extract_line(
     Parameters
     ----------
     img : numpy.ndarray
-        ``(height, width)`` in [0, 1]; pixels at 0.5 and above are the line.
+        ``(height, width)`` in [0, 1]; pixels at 0.5 and above are the line
+        (at least ``robustness.min_line_pixels`` of them).
     sc : Scenario
         ``f``, ``h`` and ``spacing`` (where the two points of Eq. 6 are taken).
     pixel_size : float
@@ -90,7 +91,7 @@ def extract_line(
     from skimage.measure import LineModelND, ransac
 
     rows, cols = np.nonzero(img >= 0.5)
-    if rows.size < 10:
+    if rows.size < get_default("robustness.min_line_pixels"):
         return None
     H, W = img.shape
     pts = np.column_stack([(cols + 0.5 - W / 2) * pixel_size, (rows + 0.5 - H / 2) * pixel_size])
@@ -98,7 +99,7 @@ def extract_line(
         pts,
         LineModelND,
         min_samples=2,
-        residual_threshold=2 * pixel_size,
+        residual_threshold=get_default("robustness.ransac_residual_px") * pixel_size,
         max_trials=get_default("robustness.ransac_trials"),
         rng=seed,
     )

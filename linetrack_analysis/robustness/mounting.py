@@ -21,7 +21,7 @@ from ..defaults import get_default
 from ..numeric.scenario import Scenario
 from ..records import Record
 from ..symbolic import geometry, kinematics, lyapunov
-from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s, theta, y
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s, theta, y
 from .config import RobustnessConfig, space
 
 __all__ = [
@@ -40,7 +40,8 @@ _d, _psi, _tau = sp.symbols("d psi tau", real=True)
 @cache
 def _mounted_functions():
     k1, k3 = geometry.mounted_line(_d, _psi, _tau)
-    law = lyapunov.control_law().subs({c1: k1, c3: k3})
+    calibrated = {kappa: 1, omega_max: sp.oo}  # the same perturbed law, mounting its only error
+    law = lyapunov.perturbed_control_law().subs(calibrated).subs({c1: k1, c3: k3})
     rates = sp.Matrix([kinematics.unicycle()[1], law])  # d/dt (y, theta) with omega = law
     J = rates.jacobian(sp.Matrix([y, theta]))
     args = (y, theta, _d, _psi, _tau, K1, K2, K3, f, h, s)
@@ -165,7 +166,8 @@ def mounting_equilibrium(
     if idx.size == 0:
         return MountingEquilibrium(error, None, 0.0, (), False)
     i = idx[np.argmin(np.abs(grid[idx]))]
-    ystar = brentq(g, grid[i], grid[i + 1], xtol=1e-14) if vals[i] != 0 else grid[i]
+    xtol = get_default("robustness.mounting_xtol")
+    ystar = brentq(g, grid[i], grid[i + 1], xtol=xtol) if vals[i] != 0 else grid[i]
     eig = np.linalg.eigvals(np.array(jac(ystar, 0.0, *pars), dtype=float))
     return MountingEquilibrium(
         error=error,

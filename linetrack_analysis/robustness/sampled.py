@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..defaults import get_default
 from ..numeric import closed_loop
 from ..numeric.scenario import Scenario
-from ..numeric.simulation import DOMAIN_MARGIN
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
 
@@ -195,6 +195,7 @@ def simulate_sampled(
     n = round(sc.horizon * frame_rate)
     rng = np.random.default_rng(seed) if camera.noise_px > 0 else None
     limit = math.inf if omega_max is None else omega_max
+    margin = get_default("model.domain_margin")
     q = np.array(sc.line_frame_pose)
     queue = [0.0] * delay_frames
     ts, qs, cs, ws = [], [], [], []
@@ -216,7 +217,7 @@ def simulate_sampled(
         if k == n:
             break
         q = closed_loop.unicycle_step(q, sc.s, w_apply, step)
-        if abs(q[2]) >= math.pi / 2 - DOMAIN_MARGIN or not np.all(np.isfinite(q)):
+        if abs(q[2]) >= math.pi / 2 - margin or not np.all(np.isfinite(q)):
             status = Status.LEFT_DOMAIN
             break
     return SampledRun(

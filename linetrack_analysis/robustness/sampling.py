@@ -135,7 +135,7 @@ def min_stable_frame_rate(sc: Scenario) -> float | None:
     lo, hi = get_default("robustness.frame_rate_bracket")
     if not stable_sampled(sc, 1 / hi, 0):
         return None
-    for _ in range(60):
+    for _ in range(get_default("robustness.frame_rate_bisections")):
         mid = math.sqrt(lo * hi)
         if stable_sampled(sc, 1 / mid, 0):
             hi = mid
@@ -256,13 +256,13 @@ class SamplingStudy(Record):
         a1, a2 = fig.subplots(1, 2)
         k2 = [r.K2 for r in self.by_K2]
         delays = [
-            -1 if r.max_stable_delay_frames is None else r.max_stable_delay_frames
+            np.nan if r.max_stable_delay_frames is None else r.max_stable_delay_frames
             for r in self.by_K2
         ]
         a1.semilogx(k2, delays, "o-")
         a1.set(
             xlabel="K2",
-            ylabel="frames (-1: unstable even without delay)",
+            ylabel="frames (gaps: unstable even without delay)",
             title=f"Largest stable delay at {self.frame_rate:g} fps",
         )
         rates = [
@@ -303,7 +303,7 @@ def sampling_analysis(sc: Scenario, cfg: RobustnessConfig) -> SamplingStudy:
     """
     fps = cfg.frame_rate
     by_k2 = tuple(_margins(replace(sc, K2=k2), fps) for k2 in sorted({*cfg.delay_K2, sc.K2}))
-    own = _margins(sc, fps)
+    own = next(m for m in by_k2 if m.K2 == sc.K2)
     dmax = own.max_stable_delay_frames
     inside = sampled_figures(simulate_sampled(sc, fps, dmax or 0), sc)
     outside = sampled_figures(simulate_sampled(sc, fps, (-1 if dmax is None else dmax) + 1), sc)
