@@ -34,7 +34,9 @@ value; nothing is written then.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -67,9 +69,13 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _out_dir(value: str) -> Path:
+    """The output folder, checked for writing before anything is computed."""
+    from .files import check_writable
+
     out = Path(value)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out = {str(out)!r}: exists and is not a folder")
+    why = check_writable(out)
+    if why:
+        raise InputError(f"--out = {str(out)!r}: {why}")
     return out
 
 
@@ -135,22 +141,18 @@ def _dumps(obj) -> str:
 
 
 def _write_outputs(out: Path, data: dict, figures, writers=()) -> list[Path]:
-    """Write ``writers`` (name, function of path), JSON ``data`` files and figures into ``out``."""
-    from .files import atomic_write
+    """Write ``writers`` (name, function of path), JSON ``data`` files and figures into ``out``,
+    as one set: either all of them replace the old ones, or none does."""
+    from .files import atomic_write, write_output_set
     from .publish import plots
 
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, write in writers:
-        write(out / name)
-        paths.append(out / name)
+    items = list(writers)
     for name, obj in data.items():
-        atomic_write(out / name, _dumps(obj) + "\n")
-        paths.append(out / name)
+        text = _dumps(obj) + "\n"
+        items.append((name, lambda path, text=text: atomic_write(path, text)))
     for name, fig in figures:
-        plots.save_figure(fig, out / name)
-        paths.append(out / name)
-    return paths
+        items.append((name, lambda path, fig=fig: plots.save_figure(fig, path)))
+    return write_output_set(out, items)
 
 
 def _write_simulation(result, out: Path) -> list[Path]:
@@ -203,13 +205,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"{est.loops} closed loops; about {est.memory_mb:.0f} MB",
         file=sys.stderr,
     )
-    try:
-        with tqdm(total=est.loops, unit="loop", file=sys.stderr, disable=None) as bar:
-            result = sweep.run_sweep(grid, scenario, progress=bar.update)
-        paths = _write_sweep(result, out)
-    except KeyboardInterrupt:
-        print("linetrack: interrupted; no result file was written", file=sys.stderr)
-        return 130
+    with tqdm(total=est.loops, unit="loop", file=sys.stderr, disable=None) as bar:
+        result = sweep.run_sweep(grid, scenario, progress=bar.update)
+    paths = _write_sweep(result, out)
     summary = result.summary()
     if args.json:
         print(_dumps(summary))
@@ -265,21 +263,19 @@ def _print_sweep(summary) -> None:
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:
-    import tomllib
-
     from . import robustness
+    from .inputs import InputFileError, load_toml
 
     scenario = _scenario(args.scenario)
     data = {}
     if args.config:
         try:
-            data = tomllib.loads(Path(args.config).read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise InputError(f"--config = {args.config!r}: cannot read ({exc.strerror})") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"--config = {args.config!r}: not valid TOML ({exc})") from None
+            data = load_toml(args.config, "--config")
+        except InputFileError as exc:
+            raise InputError(f"robustness config: {exc}") from None
     try:
         cfg = robustness.config_from_dict(data)
+        robustness.config.check_size(scenario, cfg)
     except robustness.RobustnessError as exc:
         raise InputError(f"robustness config: {exc}") from None
     out = _out_dir(args.out)
@@ -409,14 +405,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         The exit status: 0 success, 1 a failed self-consistency check,
-        2 bad input.
+        2 bad input, 130 interrupted (Ctrl-C; the output folder keeps its
+        previous files), 141 the reader of the output went away (a closed
+        pipe, as in ``linetrack check --json | head``; nothing is printed).
     """
-    args = build_parser().parse_args(argv)
     try:
-        return int(args.run(args))
+        args = build_parser().parse_args(argv)
+        status = int(args.run(args))
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return status
     except InputError as exc:
         print(f"linetrack: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("linetrack: interrupted; no output was replaced", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader closed the pipe: stop quietly, and keep Python's final flush quiet too.
+        with contextlib.suppress(OSError, ValueError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

@@ -82,6 +82,11 @@ DEFAULTS: dict[str, Any] = {
     "robustness.ransac_trials": 200,
     "robustness.mounting_span_h": 2.0,
     "robustness.mounting_grid": 401,
+    # -- size limits of a robustness run, checked from the numbers before anything is allocated
+    "robustness.max_memory_mb": 2048.0,
+    "robustness.max_frames": 1_000_000,
+    "robustness.max_runs": 10_000,
+    "robustness.max_draws": 10_000_000,
     "robustness.mounting_xtol": 1e-14,
     "robustness.frame_rate_bisections": 60,
     "robustness.min_line_pixels": 10,

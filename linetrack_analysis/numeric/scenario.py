@@ -375,13 +375,10 @@ def load_scenario(path: str | Path | None) -> Scenario:
     """
     if path is None:
         return paper_scenario()
-    p = Path(path)
+    from ..inputs import InputFileError, load_toml
+
     try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"--scenario = {str(p)!r}: cannot read ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"--scenario = {str(p)!r}: not valid TOML ({exc})") from None
+        data = load_toml(path, "--scenario")
+    except InputFileError as exc:
+        raise ScenarioError(str(exc)) from None
     return scenario_from_dict(data)

@@ -153,6 +153,25 @@ def _number(key: str, value: Any, kind: str) -> Any:
     return value
 
 
+def _axis_count(name: str, spec: dict[str, Any]) -> int:
+    """How many values an axis will have, without making them."""
+    if "values" in spec:
+        return len(spec["values"])
+    if "count" not in spec:
+        raise GridError(f"{name}.count: missing (give min, max, count, or values)")
+    n = spec["count"]
+    if n < 1:
+        raise GridError(f"{name}.count = {n!r}: the axis is empty")
+    return int(n)
+
+
+def _memory_mb(n_loops: int, chunk: int) -> float:
+    """Results of ``n_loops`` loops plus one chunk's buffers [MiB]."""
+    # the linear free response of one chunk: complex, 2 states, both transition terms
+    lin_buffer = min(chunk, n_loops) * 2 * get_default("sweep.linear_samples") * 16 * 2
+    return (n_loops * _BYTES_PER_LOOP + lin_buffer) / 2**20
+
+
 def _axis(name: str, spec: dict[str, Any]) -> np.ndarray:
     if "values" in spec:
         extra = set(spec) - {"values"}
@@ -218,7 +237,6 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
     for name in AXES:
         if name not in data:
             raise GridError(f"[{name}]: missing table")
-    axes = {name: _axis(name, data[name]) for name in AXES}
     poses = []
     for i, pose in enumerate(data.get("initial", {}).get("poses", [])):
         if not (isinstance(pose, list) and len(pose) == 2):
@@ -229,36 +247,39 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
         poses.append((yv, th))
     lim = data.get("limits", {})
     integ = data.get("integration", {})
-    grid = Grid(
-        axes=axes,
-        poses=poses,
-        omega_max=float(get_default("sweep.omega_max", lim.get("omega_max"))),
-        overshoot_tol=float(get_default("sweep.overshoot_tol", lim.get("overshoot_tol"))),
-        max_memory_mb=float(get_default("sweep.max_memory_mb", lim.get("max_memory_mb"))),
-        rtol=float(get_default("batch.rtol", integ.get("rtol"))),
-        atol=float(get_default("batch.atol", integ.get("atol"))),
-        validate=int(get_default("sweep.validate", integ.get("validate"))),
-        chunk=int(get_default("sweep.chunk", integ.get("chunk"))),
-    )
+    settings = {
+        "omega_max": float(get_default("sweep.omega_max", lim.get("omega_max"))),
+        "overshoot_tol": float(get_default("sweep.overshoot_tol", lim.get("overshoot_tol"))),
+        "max_memory_mb": float(get_default("sweep.max_memory_mb", lim.get("max_memory_mb"))),
+        "rtol": float(get_default("batch.rtol", integ.get("rtol"))),
+        "atol": float(get_default("batch.atol", integ.get("atol"))),
+        "validate": int(get_default("sweep.validate", integ.get("validate"))),
+        "chunk": int(get_default("sweep.chunk", integ.get("chunk"))),
+    }
     for key, val in (
-        ("limits.omega_max", grid.omega_max),
-        ("limits.overshoot_tol", grid.overshoot_tol),
-        ("limits.max_memory_mb", grid.max_memory_mb),
-        ("integration.rtol", grid.rtol),
-        ("integration.atol", grid.atol),
-        ("integration.chunk", grid.chunk),
+        ("limits.omega_max", settings["omega_max"]),
+        ("limits.overshoot_tol", settings["overshoot_tol"]),
+        ("limits.max_memory_mb", settings["max_memory_mb"]),
+        ("integration.rtol", settings["rtol"]),
+        ("integration.atol", settings["atol"]),
+        ("integration.chunk", settings["chunk"]),
     ):
         if val <= 0:
             raise GridError(f"{key} = {val!r}: must be > 0")
-    if grid.validate < 0:
-        raise GridError(f"integration.validate = {grid.validate!r}: must be >= 0")
-    n_loops = grid.n_points * max(1, len(poses))
-    mem = estimate(grid).memory_mb
-    if mem > grid.max_memory_mb:
+    if settings["validate"] < 0:
+        raise GridError(f"integration.validate = {settings['validate']!r}: must be >= 0")
+    # the size, from the numbers alone, before any axis is allocated
+    counts = [_axis_count(name, data[name]) for name in AXES]
+    n_loops = math.prod(counts) * max(1, len(poses))
+    mem = _memory_mb(n_loops, settings["chunk"])
+    if mem > settings["max_memory_mb"]:
         raise GridError(
-            f"limits.max_memory_mb = {grid.max_memory_mb!r}: the grid needs about {mem:.0f} MB "
-            f"for {n_loops} closed loops; shrink the grid or raise the limit"
+            f"limits.max_memory_mb = {settings['max_memory_mb']!r}: the grid needs about "
+            f"{mem:.4g} MB for {n_loops} closed loops ({' x '.join(map(str, counts))} points x "
+            f"{max(1, len(poses))} poses); shrink the grid or raise the limit"
         )
+    axes = {name: _axis(name, data[name]) for name in AXES}
+    grid = Grid(axes=axes, poses=poses, **settings)
     return grid
 
 
@@ -294,13 +315,12 @@ def load_grid(path: str | Path | None) -> Grid:
     """
     if path is None:
         return default_grid()
-    p = Path(path)
+    from ..inputs import InputFileError, load_toml
+
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise GridError(f"--grid = {str(p)!r}: cannot read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise GridError(f"--grid = {str(p)!r}: not valid TOML ({exc})") from None
+        data = load_toml(path, "--grid")
+    except InputFileError as exc:
+        raise GridError(str(exc)) from None
     return grid_from_dict(data)
 
 
@@ -345,12 +365,10 @@ def estimate(grid: Grid, loops_per_second: float | None = None) -> SweepEstimate
     (4840, 4.84)
     """
     n = grid.n_points * max(1, len(grid.poses))
-    chunk = min(grid.chunk, n)
-    # the linear free response of one chunk: complex, 2 states, both transition terms
-    lin_buffer = chunk * 2 * get_default("sweep.linear_samples") * 16 * 2
-    mem = (n * _BYTES_PER_LOOP + lin_buffer) / 2**20
     return SweepEstimate(
-        loops=int(n), memory_mb=mem, seconds=n / loops_per_second if loops_per_second else None
+        loops=int(n),
+        memory_mb=_memory_mb(n, grid.chunk),
+        seconds=n / loops_per_second if loops_per_second else None,
     )
 
 

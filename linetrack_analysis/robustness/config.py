@@ -17,8 +17,19 @@ from typing import Any
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric.scenario import Scenario
+from ..records import Record
 
-__all__ = ["CONFIG_KEYS", "RobustnessConfig", "RobustnessError", "config_from_dict", "space"]
+__all__ = [
+    "CONFIG_KEYS",
+    "RobustnessConfig",
+    "RobustnessError",
+    "RobustnessEstimate",
+    "check_size",
+    "config_from_dict",
+    "estimate",
+    "space",
+]
 
 
 class RobustnessError(ValueError):
@@ -206,3 +217,110 @@ def space(r: tuple[float, float, int], log: bool) -> np.ndarray:
     """
     lo, hi, n = r
     return np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
+
+
+@dataclass(frozen=True)
+class RobustnessEstimate(Record):
+    """What a robustness run will cost, from the numbers alone (no equation).
+
+    Attributes
+    ----------
+    frames : int
+        Camera frames of one sampled run (horizon times frame rate).
+    continuous_runs : int
+        CVODES runs of the calibration and saturation studies.
+    equilibria : int
+        Mounting equilibria solved.
+    image_bytes : int
+        Memory of one rendered frame's working arrays.
+    memory_mb : float
+        The largest memory in use at once [MiB].
+    """
+
+    frames: int
+    continuous_runs: int
+    equilibria: int
+    image_bytes: int
+    memory_mb: float
+
+
+def estimate(sc: Scenario, cfg: RobustnessConfig) -> RobustnessEstimate:
+    """The size of :func:`.report.run_all` on a scenario and settings, before any allocation (no equation).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The horizon.
+    cfg : RobustnessConfig
+        The settings.
+
+    Returns
+    -------
+    RobustnessEstimate
+        Frames, runs, and memory.
+    """
+    frames = math.ceil(sc.horizon * cfg.frame_rate) + 1
+    w, hgt = cfg.resolution
+    k = get_default("robustness.supersample")
+    image_bytes = w * hgt * k * k * 8 * 5  # pixel grids, back-projection, mask, image
+    per_frame = 8 * 6 + 400  # stored pose, measurement, input (with Python's overhead)
+    memory = image_bytes + frames * per_frame * 4 + cfg.delay_frames * 8 * 4
+    memory += cfg.monte_carlo_draws * 2 * 8 * 2
+    return RobustnessEstimate(
+        frames=frames,
+        continuous_runs=cfg.kappa[2] + cfg.omega_max[2],
+        equilibria=cfg.yaw_deg[2] + cfg.tilt_deg[2] + cfg.offset_m[2],
+        image_bytes=image_bytes,
+        memory_mb=memory / 2**20,
+    )
+
+
+def check_size(sc: Scenario, cfg: RobustnessConfig) -> RobustnessEstimate:
+    """Refuse a robustness run too large for the limits of the defaults table (no equation).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The horizon.
+    cfg : RobustnessConfig
+        The settings.
+
+    Returns
+    -------
+    RobustnessEstimate
+        The estimate, when within the limits.
+
+    Raises
+    ------
+    RobustnessError
+        Naming the key responsible, its value and the estimate.
+    """
+    est = estimate(sc, cfg)
+    max_runs = get_default("robustness.max_runs")
+    for key in ("kappa", "omega_max", "yaw_deg", "tilt_deg", "offset_m"):
+        count = getattr(cfg, key)[2]
+        if count > max_runs:
+            raise RobustnessError(
+                f"{key} = {list(getattr(cfg, key))!r}: {count} runs, more than {max_runs}"
+            )
+    if est.frames > get_default("robustness.max_frames"):
+        raise RobustnessError(
+            f"frame_rate = {cfg.frame_rate!r}: {est.frames} frames over the {sc.horizon:g} s horizon, "
+            f"more than {get_default('robustness.max_frames')}"
+        )
+    if cfg.delay_frames > est.frames:
+        raise RobustnessError(
+            f"delay_frames = {cfg.delay_frames!r}: longer than the run ({est.frames} frames)"
+        )
+    if cfg.monte_carlo_draws > get_default("robustness.max_draws"):
+        raise RobustnessError(
+            f"monte_carlo_draws = {cfg.monte_carlo_draws!r}: more than {get_default('robustness.max_draws')}"
+        )
+    limit = get_default("robustness.max_memory_mb")
+    if est.memory_mb > limit:
+        key = "resolution" if est.image_bytes / 2**20 > limit / 2 else "frame_rate"
+        raise RobustnessError(
+            f"{key} = {getattr(cfg, key)!r}: the run needs about {est.memory_mb:.4g} MB, more than "
+            f"{limit:g} MB (robustness.max_memory_mb)"
+        )
+    return est
