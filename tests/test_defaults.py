@@ -115,3 +115,17 @@ def test_the_batch_simulator_takes_its_tolerances_from_the_table():
 def test_every_robustness_key_has_a_default_and_nothing_else_is_a_config_key():
     robust = {k.split(".", 1)[1] for k in D.DEFAULTS if k.startswith("robustness.")}
     assert set(config.CONFIG_KEYS) <= robust
+
+
+def test_the_readme_ranges_table_is_the_ranges_table():
+    from linetrack_analysis.limits import RANGES
+
+    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    start = lines.index("| key | min | max |")
+    table = {}
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        key, lo, hi = (c.strip() for c in line.strip("|").split("|"))
+        table[key.strip("`")] = (lo, hi)
+    assert table == {k: (f"{lo:g}", f"{hi:g}") for k, (lo, hi) in RANGES.items()}

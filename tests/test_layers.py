@@ -16,11 +16,11 @@ PACKAGE = Path(__file__).resolve().parent.parent / "linetrack_analysis"
 ALLOWED = {
     "symbolic": set(),
     "paper": {"symbolic"},
-    "numeric": {"symbolic", "defaults", "records", "files", "inputs"},
-    "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs"},
+    "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
+    "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
     "publish": {"symbolic", "paper", "numeric", "robustness", "defaults", "records", "files"},
 }
-TOP_LEVEL = {"defaults", "records", "files", "inputs"}  # standard library only
+TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits"}  # standard library only
 
 
 def _package_imports(source: str, tier: str | None) -> set[str]:

@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from ..limits import RANGES, check_range
+
 __all__ = [
     "SCHEMA",
     "Scenario",
@@ -282,6 +284,12 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
             raw = merged[key] if not table else merged[table][key]
             values[_key(table, key)] = _check_value(table, key, kind, raw)
     v = values
+    for key, val in v.items():  # the accepted ranges (limits.RANGES)
+        if key in RANGES:
+            for item in val if isinstance(val, tuple) else (val,):
+                why = check_range(key, item)
+                if why:
+                    raise ScenarioError(why)
     for key in ("camera.f", "camera.h", "camera.spacing", "gains.K1", "gains.K2", "gains.K3"):
         if v[key] <= 0:
             raise ScenarioError(f"{key} = {v[key]!r}: must be > 0")

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from ..defaults import get_default
+from ..limits import check_range
 from ..records import Record
 from . import batch, closed_loop, linearization, metrics, simulation
 from .scenario import Scenario
@@ -201,6 +202,10 @@ def _axis(name: str, spec: dict[str, Any]) -> np.ndarray:
     bad = arr[arr <= 0]
     if bad.size:
         raise GridError(f"{name}: value {bad[0]!r} must be > 0")
+    for value in (arr[0], arr[-1]):
+        why = check_range(f"axis.{name}", float(value))
+        if why:
+            raise GridError(why)
     return arr
 
 
@@ -244,6 +249,9 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
         yv, th = (float(_number(f"initial.poses[{i}]", v, "num")) for v in pose)
         if abs(th) >= math.pi / 2:
             raise GridError(f"initial.poses[{i}] = {pose!r}: |theta| must be < pi/2")
+        why = check_range("pose.y", yv)
+        if why:
+            raise GridError(f"initial.poses[{i}]: {why}")
         poses.append((yv, th))
     lim = data.get("limits", {})
     integ = data.get("integration", {})
@@ -268,6 +276,11 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
             raise GridError(f"{key} = {val!r}: must be > 0")
     if settings["validate"] < 0:
         raise GridError(f"integration.validate = {settings['validate']!r}: must be >= 0")
+    for table, keys in (("limits", lim), ("integration", integ)):
+        for key, value in keys.items():
+            why = check_range(f"{table}.{key}", value)
+            if why:
+                raise GridError(why)
     # the size, from the numbers alone, before any axis is allocated
     counts = [_axis_count(name, data[name]) for name in AXES]
     n_loops = math.prod(counts) * max(1, len(poses))

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..defaults import get_default
+from ..limits import check_range
 from ..numeric.scenario import Scenario
 from ..records import Record
 
@@ -192,6 +193,13 @@ def config_from_dict(data: dict[str, Any]) -> RobustnessConfig:
         if key not in CONFIG_KEYS:
             raise RobustnessError(f"{key} = {val!r}: unknown key (known: {', '.join(CONFIG_KEYS)})")
         values[key] = _check(key, val)
+        items = values[key] if isinstance(values[key], tuple) else (values[key],)
+        if CONFIG_KEYS[key] == "range":
+            items = items[:2]  # min and max; the count is bounded by the size check
+        for item in items:
+            why = check_range(key, item)
+            if why:
+                raise RobustnessError(why)
     return RobustnessConfig(**values)
 
 

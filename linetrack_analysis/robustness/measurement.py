@@ -47,6 +47,8 @@ class MeasurementStudy(Record):
         the line was lost.
     field_of_view_half_m : tuple of float
         Half the floor area the image covers, along and across the heading [m].
+    undefined : dict
+        Why each None field is undefined.
     """
 
     sigma_image_m: float
@@ -57,6 +59,7 @@ class MeasurementStudy(Record):
     steady_std_y_m: float | None
     steady_std_theta_rad: float | None
     field_of_view_half_m: tuple[float, float]
+    undefined: dict[str, str]
 
 
 def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStudy:
@@ -92,6 +95,12 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
     run = simulate_sampled(sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed)
     half_t = run.t >= sc.horizon / 2
     in_view = run.status == Status.OK
+    why = ""
+    if not in_view:
+        why = f"the closed loop ended early ({run.status}) at t = {run.t[-1] if run.frames else 0:g} s"
+    elif int(half_t.sum()) < 2:
+        why = f"fewer than 2 frames in the second half of the run at {cfg.frame_rate:g} fps"
+    steady = not why
     half_w, half_h = camera.half_extent
     along, across = closed_loop.back_project(half_w, half_h, (0.0, 0.0, 0.0), sc.f, sc.h)
     return MeasurementStudy(
@@ -100,7 +109,8 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
         monte_carlo_std_c1_c3=tuple(float(v) for v in samples.std(axis=0)),
         closed_loop_status=run.status,
         line_in_view=in_view,
-        steady_std_y_m=float(run.q[half_t, 1].std()) if in_view else None,
-        steady_std_theta_rad=float(run.q[half_t, 2].std()) if in_view else None,
+        steady_std_y_m=float(run.q[half_t, 1].std()) if steady else None,
+        steady_std_theta_rad=float(run.q[half_t, 2].std()) if steady else None,
         field_of_view_half_m=(abs(float(along)), abs(float(across))),
+        undefined={"steady_std_y_m": why, "steady_std_theta_rad": why} if why else {},
     )

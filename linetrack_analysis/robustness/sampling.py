@@ -201,12 +201,15 @@ class DelayMargins(Record):
         The same in seconds at the config's frame rate.
     min_stable_frame_rate : float or None
         Lowest stable frame rate without delay; None if none in the bracket.
+    undefined : dict
+        Why each None field is undefined.
     """
 
     K2: float
     max_stable_delay_frames: int | None
     max_stable_delay_s: float | None
     min_stable_frame_rate: float | None
+    undefined: dict[str, str]
 
 
 @dataclass(frozen=True)
@@ -276,11 +279,20 @@ class SamplingStudy(Record):
 
 def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
     dmax = max_stable_delay(sc, frame_rate)
+    rate = min_stable_frame_rate(sc)
+    why = {}
+    if dmax is None:
+        reason = f"the sampled loop is unstable at {frame_rate:g} fps even without delay"
+        why |= {"max_stable_delay_frames": reason, "max_stable_delay_s": reason}
+    if rate is None:
+        top = get_default("robustness.frame_rate_bracket")[1]
+        why["min_stable_frame_rate"] = f"unstable at every frame rate up to {top:g} fps"
     return DelayMargins(
         K2=sc.K2,
         max_stable_delay_frames=dmax,
         max_stable_delay_s=None if dmax is None else dmax / frame_rate,
-        min_stable_frame_rate=min_stable_frame_rate(sc),
+        min_stable_frame_rate=rate,
+        undefined=why,
     )
 
 
