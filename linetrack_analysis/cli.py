@@ -196,6 +196,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario)
     try:
         grid = sweep.load_grid(args.grid)
+        sweep.check_grid(grid, scenario)
     except sweep.GridError as exc:
         raise InputError(f"grid: {exc}") from None
     out = _out_dir(args.out)

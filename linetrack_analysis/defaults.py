@@ -36,6 +36,9 @@ DEFAULTS: dict[str, Any] = {
     "batch.rtol": 1e-8,
     "batch.atol": 5e-10,
     "batch.max_steps": 200_000,
+    # -- the longest run, in time scales of the linearised loop (horizon x fastest |pole|):
+    #    beyond it a loop is too stiff or too oscillatory for any integrator's step budget
+    "model.max_time_scales": 1e6,
     # -- the model's domain: |theta| < pi/2 - margin relative to the line (|c1| < cot(margin))
     "model.domain_margin": 1e-6,
     # -- settling: the band as a fraction of the initial size (numeric.metrics, numeric.batch)

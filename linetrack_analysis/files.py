@@ -134,14 +134,21 @@ def write_output_set(
         files are removed and ``out`` keeps its previous files.
     """
     out = Path(out)
+    created = [p for p in (out, *out.parents) if not p.exists()]
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    done = False
     try:
         for name, write in writers:
             write(stage / name)
         with _interrupts_held():
             for name, _ in writers:
                 os.replace(stage / name, out / name)
+        done = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        if not done:  # leave no empty folder behind that this call created
+            for folder in created:
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
     return [out / name for name, _ in writers]

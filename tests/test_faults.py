@@ -114,3 +114,15 @@ def test_a_closed_pipe_ends_quietly():
     )
     assert proc.stdout.strip() == "141", proc.stderr
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
+
+
+def test_a_failing_writer_leaves_no_new_folder(tmp_path):
+    from linetrack_analysis.files import write_output_set
+
+    def broken(path):
+        raise ValueError("refusing to write a non-finite value")
+
+    out = tmp_path / "new" / "out"
+    with pytest.raises(ValueError):
+        write_output_set(out, [("a.txt", lambda p: p.write_text("a")), ("b.txt", broken)])
+    assert not (tmp_path / "new").exists()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import tempfile
 from pathlib import Path
@@ -153,8 +154,10 @@ def _run(kind: str, command: list[str], flag: str, data: bytes, capsys):
                 assert not _BAD_NUMBER.search(path.read_text()), path.name
 
 
+#: Examples per file kind; ``LINETRACK_FUZZ_EXAMPLES=1000 pytest -m fuzz`` looks harder.
+EXAMPLES = int(os.environ.get("LINETRACK_FUZZ_EXAMPLES", "60"))
 _FUZZ = settings(
-    max_examples=60,
+    max_examples=EXAMPLES,
     deadline=None,
     derandomize=True,
     suppress_health_check=[
@@ -179,7 +182,7 @@ def test_fuzz_grid_files(monkeypatch, capsys, data):
     _run("grid", ["sweep"], "--grid", data, capsys)
 
 
-@settings(_FUZZ, max_examples=40)
+@settings(_FUZZ, max_examples=max(1, EXAMPLES * 2 // 3))
 @given(data=_documents(config_docs))
 def test_fuzz_robustness_config_files(monkeypatch, capsys, data):
     _small_limits(monkeypatch)

@@ -18,7 +18,16 @@ ALLOWED = {
     "paper": {"symbolic"},
     "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
     "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
-    "publish": {"symbolic", "paper", "numeric", "robustness", "defaults", "records", "files"},
+    "publish": {
+        "symbolic",
+        "paper",
+        "numeric",
+        "robustness",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+    },
 }
 TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits"}  # standard library only
 

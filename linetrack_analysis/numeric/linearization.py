@@ -52,6 +52,7 @@ __all__ = [
     "critical_damping_gain",
     "damping_class",
     "damping_classes",
+    "fastest_rate",
     "feedback_form",
     "feedback_matrices",
     "free_response",
@@ -60,6 +61,7 @@ __all__ = [
     "jacobian_sympy",
     "k2_root_locus_system",
     "linearize",
+    "time_scale_problem",
     "transition_coefficients",
 ]
 
@@ -470,6 +472,57 @@ def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
         "zeta": zeta,
         "slowest_pole": lam.real.max(axis=1),
     }
+
+
+def fastest_rate(params: np.ndarray) -> np.ndarray:
+    """The largest ``|pole|`` of the linearised Eqs. (11) + (14): the loop's fastest time scale [1/s].
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` rates, from the closed-form eigenvalues.
+
+    Examples
+    --------
+    >>> round(float(fastest_rate(np.array([[0.1, 3.0, 10.0, 1.0, 1.0, 0.5]]))[0]), 3)
+    29.142
+    """
+    return np.abs(batch_linear_quantities(np.atleast_2d(params))["eigenvalues"]).max(axis=1)
+
+
+def time_scale_problem(params: np.ndarray, horizon: float) -> str | None:
+    """Why a run of the linearised Eqs. (11) + (14) is too long for an integrator, or None.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    horizon : float
+        The run's length [s].
+
+    Returns
+    -------
+    str or None
+        A message when ``horizon * fastest_rate`` exceeds ``model.max_time_scales``
+        for any row (the gains, ``f s / h`` and the horizon together are to blame).
+    """
+    rates = fastest_rate(params)
+    worst = int(np.argmax(rates))
+    scales = float(rates[worst]) * horizon
+    limit = get_default("model.max_time_scales")
+    if scales <= limit:
+        return None
+    k1, k2, k3, f_, h_, s_ = (float(v) for v in np.atleast_2d(params)[worst])
+    return (
+        f"the loop's fastest pole is {rates[worst]:.3g} /s (K1 = {k1:g}, K2 = {k2:g}, K3 = {k3:g}, "
+        f"f s / h = {f_ * s_ / h_:.3g}): {scales:.3g} time scales over the {horizon:g} s horizon, "
+        f"more than {limit:g} (model.max_time_scales); no integrator resolves that"
+    )
 
 
 def free_response(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> np.ndarray:

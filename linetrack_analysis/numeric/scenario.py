@@ -18,7 +18,6 @@ It implements no equation of the paper itself.
 from __future__ import annotations
 
 import math
-import tomllib
 import warnings
 from dataclasses import dataclass
 from importlib import resources
@@ -205,8 +204,11 @@ class Scenario:
 
 
 def _paper_dict() -> dict[str, Any]:
-    text = resources.files("linetrack_analysis").joinpath("scenarios/paper.toml").read_text("utf-8")
-    return tomllib.loads(text)
+    from ..inputs import load_toml
+
+    packaged = resources.files("linetrack_analysis").joinpath("scenarios/paper.toml")
+    with resources.as_file(packaged) as path:
+        return load_toml(path, "the packaged paper.toml")
 
 
 def _key(table: str, key: str) -> str:
@@ -329,6 +331,14 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         atol=v["simulation.atol"],
         settle_fraction=v["simulation.settle_fraction"],
     )
+    from .linearization import time_scale_problem  # the closed forms (sympy, numpy)
+
+    why = time_scale_problem(
+        np.array([[scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s]]),
+        scenario.horizon,
+    )
+    if why:
+        raise ScenarioError(f"gains, camera.f / camera.h, robot.s and simulation.horizon: {why}")
     rel, _ = scenario.relative_pose
     if abs(rel) >= math.pi / 2:
         raise ScenarioError(

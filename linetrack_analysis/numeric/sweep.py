@@ -33,7 +33,6 @@ from __future__ import annotations
 import itertools
 import math
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
@@ -60,6 +59,7 @@ __all__ = [
     "SweepSummary",
     "SweepTiming",
     "Validation",
+    "check_grid",
     "check_linear_against_control",
     "default_grid",
     "estimate",
@@ -304,8 +304,11 @@ def default_grid() -> Grid:
     Grid
         5 x 11 x 11 x 4 points containing the paper's (0.1, 3, 10, 0.5).
     """
-    text = resources.files("linetrack_analysis").joinpath("scenarios/grid.toml").read_text("utf-8")
-    return grid_from_dict(tomllib.loads(text))
+    from ..inputs import load_toml
+
+    packaged = resources.files("linetrack_analysis").joinpath("scenarios/grid.toml")
+    with resources.as_file(packaged) as path:
+        return grid_from_dict(load_toml(path, "the packaged grid.toml"))
 
 
 def load_grid(path: str | Path | None) -> Grid:
@@ -661,6 +664,35 @@ def _validate(
     )
 
 
+def check_grid(grid: Grid, scenario: Scenario) -> None:
+    """Refuse a grid whose stiffest loop no integrator resolves over the horizon (Eqs. 11 + 14).
+
+    The fastest pole of the linearised loop grows with ``K2``, ``K3`` and ``s``
+    and falls with ``K1``, so the grid's worst loop is the corner
+    ``(K1 min, K2 max, K3 max, s max)``.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    scenario : Scenario
+        ``f``, ``h`` and the horizon.
+
+    Raises
+    ------
+    GridError
+        Naming the axes and the numbers (see
+        :func:`.linearization.time_scale_problem`).
+    """
+    ax = grid.axes
+    corner = np.array(
+        [[ax["K1"][0], ax["K2"][-1], ax["K3"][-1], scenario.f, scenario.h, ax["s"][-1]]]
+    )
+    why = linearization.time_scale_problem(corner, scenario.horizon)
+    if why:
+        raise GridError(f"[K1], [K2], [K3], [s] with the scenario's f, h and horizon: {why}")
+
+
 def run_sweep(
     grid: Grid,
     scenario: Scenario,
@@ -693,6 +725,7 @@ def run_sweep(
     >>> best.K2, round(best.settling_time, 2)
     (3.0, 7.31)
     """
+    check_grid(grid, scenario)
     t_start = time.perf_counter()
     t0 = time.perf_counter()
     batch.simulate_batch(

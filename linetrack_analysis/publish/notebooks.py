@@ -48,9 +48,9 @@ _ADDRESS = re.compile(r" at 0x[0-9a-f]+")
 
 def _environment() -> dict[str, Any]:
     """The repository's ``environment.toml`` (the kernel's name, the Debian packages)."""
-    import tomllib
+    from ..inputs import load_toml
 
-    return tomllib.loads((ROOT / "environment.toml").read_text(encoding="utf-8"))
+    return load_toml(ROOT / "environment.toml", "environment.toml")
 
 
 class NotebookFailed(RuntimeError):
