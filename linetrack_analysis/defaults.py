@@ -55,6 +55,8 @@ DEFAULTS: dict[str, Any] = {
     "sweep.omega_max": 3.0,
     "sweep.overshoot_tol": 1e-3,
     "sweep.max_memory_mb": 2048.0,
+    # the most a grid file may raise limits.max_memory_mb to; None: half the machine's memory
+    "sweep.memory_ceiling_mb": None,
     "sweep.validate": 40,
     "sweep.chunk": 20_000,
     "sweep.linear_samples": 2001,

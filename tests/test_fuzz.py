@@ -118,6 +118,7 @@ def _documents(kind_docs):
 
 def _small_limits(monkeypatch):
     monkeypatch.setitem(D.defaults, "sweep.max_memory_mb", 1.0)
+    monkeypatch.setitem(D.defaults, "sweep.memory_ceiling_mb", 1.0)  # a file cannot raise it
     monkeypatch.setitem(D.defaults, "sweep.validate", 1)
     monkeypatch.setitem(D.defaults, "robustness.max_frames", 40)
     monkeypatch.setitem(D.defaults, "robustness.max_runs", 20)

@@ -137,3 +137,11 @@ def test_estimate_scales_with_the_grid():
     est = sweep.estimate(small_g, loops_per_second=1000.0)
     assert est.loops == 24 and math.isclose(est.seconds, 0.024)
     assert sweep.estimate(small_g).seconds is None  # undefined without a rate
+
+
+def test_a_grid_file_cannot_raise_the_memory_limit_past_the_machine():
+    """The fuzz test found it: limits.max_memory_mb = 1e6 let a 10^8-point grid through."""
+    axes = {name: {"values": [1.0]} for name in ("K2", "K3", "s")}
+    big = {**axes, "K1": {"min": 0.1, "max": 1.0, "count": 10**8}, "limits": {"max_memory_mb": 1e6}}
+    with pytest.raises(sweep.GridError, match=r"limits\.max_memory_mb"):
+        sweep.grid_from_dict(big)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -166,6 +167,17 @@ def _axis_count(name: str, spec: dict[str, Any]) -> int:
     return int(n)
 
 
+def _memory_ceiling_mb() -> float:
+    """The most memory a sweep may be allowed: the defaults' ceiling, or half the machine's."""
+    ceiling = get_default("sweep.memory_ceiling_mb")
+    if ceiling is not None:
+        return float(ceiling)
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 / 2**20
+    except (ValueError, OSError, AttributeError):  # no sysconf: no ceiling beyond the range
+        return float("inf")
+
+
 def _memory_mb(n_loops: int, chunk: int) -> float:
     """Results of ``n_loops`` loops plus one chunk's buffers [MiB]."""
     # the linear free response of one chunk: complex, 2 states, both transition terms
@@ -281,6 +293,12 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
             why = check_range(f"{table}.{key}", value)
             if why:
                 raise GridError(why)
+    ceiling = _memory_ceiling_mb()
+    if settings["max_memory_mb"] > ceiling:
+        raise GridError(
+            f"limits.max_memory_mb = {settings['max_memory_mb']!r}: more than this machine can "
+            f"give a sweep ({ceiling:.0f} MB, sweep.memory_ceiling_mb)"
+        )
     # the size, from the numbers alone, before any axis is allocated
     counts = [_axis_count(name, data[name]) for name in AXES]
     n_loops = math.prod(counts) * max(1, len(poses))
