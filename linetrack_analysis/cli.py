@@ -280,7 +280,17 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     except robustness.RobustnessError as exc:
         raise InputError(f"robustness config: {exc}") from None
     out = _out_dir(args.out)
-    results = robustness.run_all(scenario, cfg)
+    from tqdm import tqdm
+
+    from .robustness.report import STUDIES
+
+    with tqdm(total=len(STUDIES), unit="study", file=sys.stderr, disable=None) as bar:
+
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update()
+
+        results = robustness.run_all(scenario, cfg, progress=step)
     paths = _write_outputs(out, {"robustness.json": results}, results.plots())
     if args.json:
         print(_dumps(results))
@@ -339,34 +349,58 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         With one subparser per subcommand.
     """
+    from . import __version__
+
     parser = argparse.ArgumentParser(
         prog="linetrack",
         description="Symbolic and numerical analysis of image-based line tracking.",
+        epilog="Exit status: 0 success, 1 a failed self-consistency check, 2 bad input, "
+        "130 interrupted, 141 closed pipe.",
     )
+    parser.add_argument("--version", action="version", version=f"linetrack {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    check = sub.add_parser("check", help="printed against derived, Eqs. (1)-(16)")
-    check.add_argument("--json", action="store_true", help="print one JSON object")
-    check.set_defaults(run=_cmd_check)
 
-    def command(
-        name: str,
-        helptext: str,
-        run,
-        out: str | None = None,
-        json_help: str = "print one JSON object",
-    ):
-        cmd = sub.add_parser(name, help=helptext)
-        cmd.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
-        if out is not None:
-            cmd.add_argument("--out", default=out, help=f"output folder (default: {out})")
-        cmd.add_argument("--json", action="store_true", help=json_help)
+    def subcommand(name: str, helptext: str, description: str, example: str, run):
+        cmd = sub.add_parser(
+            name,
+            help=helptext,
+            description=description,
+            epilog=f"example:\n  {example}",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         cmd.set_defaults(run=run)
         return cmd
 
-    command("linearize", "the closed loop linearised at c = 0", _cmd_linearize)
+    def command(name, helptext, description, example, run, out=None, json_help=None):
+        cmd = subcommand(name, helptext, description, example, run)
+        cmd.add_argument("--scenario", metavar="FILE", help="scenario TOML (default: the paper's)")
+        if out is not None:
+            cmd.add_argument("--out", default=out, help=f"output folder (default: {out})")
+        cmd.add_argument("--json", action="store_true", help=json_help or "print one JSON object")
+        return cmd
+
+    check = subcommand(
+        "check",
+        "printed against derived, Eqs. (1)-(16)",
+        "Set every equation of the paper, as printed, beside its sympy derivation from the "
+        "camera geometry and the unicycle model, with a verdict (agrees, differs, typo).",
+        "linetrack check --json | python -m json.tool",
+        _cmd_check,
+    )
+    check.add_argument("--json", action="store_true", help="print one JSON object")
+    command(
+        "linearize",
+        "the closed loop linearised at c = 0",
+        "CasADi's Jacobian of Eqs. (11) + (14) at c = 0, python-control's poles and damping.",
+        "linetrack linearize --scenario my_robot.toml",
+        _cmd_linearize,
+    )
     command(
         "simulate",
         "simulate the closed loop",
+        "Simulate the closed loop in the image and on the floor (CVODES); write trajectory.csv, "
+        "summary.json and the figures.",
+        "linetrack simulate --scenario my_robot.toml --out runs/mine",
         _cmd_simulate,
         "reports/simulation",
         "print the summary as JSON",
@@ -374,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
     sw = command(
         "sweep",
         "sweep the gains and speed",
+        "Sweep (K1, K2, K3, s) over a grid, linear and nonlinear (batch RODAS4, checked "
+        "against CVODES); write sweep.csv, sweep_summary.json and the plots.",
+        "linetrack sweep --grid my_grid.toml --out runs/sweep",
         _cmd_sweep,
         "reports/sweep",
         "print the summary as JSON",
@@ -382,15 +419,24 @@ def build_parser() -> argparse.ArgumentParser:
     rob = command(
         "robustness",
         "test the robustness claim",
+        "Test the paper's robustness claim effect by effect: calibration, mounting, noise, "
+        "sampling and delay, saturation, a loop closed on rendered images.",
+        "linetrack robustness --config settings.toml --json",
         _cmd_robustness,
         "reports/robustness",
         "print the results as JSON",
     )
     rob.add_argument("--config", metavar="FILE", help="robustness settings TOML (see README)")
-    report = sub.add_parser("report", help="write the reports")
+    report = subcommand(
+        "report",
+        "write the reports",
+        "Write the verification, linearisation, simulation and sweep of the paper's scenario, "
+        "execute the notebooks and build their PDFs and linetrack-report.pdf.",
+        "linetrack report --out reports",
+        _cmd_report,
+    )
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
     report.add_argument("--skip-notebooks", action="store_true", help="no notebooks and no PDFs")
-    report.set_defaults(run=_cmd_report)
     return parser
 
 

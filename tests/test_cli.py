@@ -78,3 +78,18 @@ def test_unknown_subcommand_exits_2():
         check=False,
     )
     assert proc.returncode == 2
+
+
+def test_version_and_every_subcommand_has_a_description_and_an_example(capsys):
+    import pytest as _pytest
+
+    from linetrack_analysis import __version__
+
+    with _pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out.strip() == f"linetrack {__version__}"
+    for name in ("check", "linearize", "simulate", "sweep", "robustness", "report"):
+        with _pytest.raises(SystemExit):
+            main([name, "--help"])
+        text = capsys.readouterr().out
+        assert "example:" in text and f"linetrack {name}" in text, name

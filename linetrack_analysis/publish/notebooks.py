@@ -104,32 +104,42 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
     NotebookFailed
         With the notebook's name and the failing cell's source and error.
     """
+    from jupyter_client.manager import KernelManager
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
     nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(
-        nb,
-        timeout=timeout,
-        kernel_name=_environment()["jupyter"]["kernel"],
-        record_timing=False,
-        store_widget_state=False,
-        resources={"metadata": {"path": str(path.parent)}},
-    )
-    try:
-        client.execute(
-            env={
-                **os.environ,
-                "LINETRACK_HEADLESS": "1",
-                "MPLBACKEND": "module://matplotlib_inline.backend_inline",
-                # matplotlib caches font files by path: one cache per venv stays valid
-                "MPLCONFIGDIR": str(Path(sys.prefix) / "matplotlib"),
-            }
+    kernel = _environment()["jupyter"]["kernel"]
+    with tempfile.TemporaryDirectory(prefix="linetrack-kernel-") as sockets:
+        # IPC sockets (an absolute path) instead of TCP: no "running over TCP without
+        # encryption" warning, and no port that another process could reach
+        km = KernelManager(kernel_name=kernel, transport="ipc", ip=str(Path(sockets) / "kernel"))
+        client = NotebookClient(
+            nb,
+            km=km,
+            timeout=timeout,
+            kernel_name=kernel,
+            record_timing=False,
+            store_widget_state=False,
+            resources={"metadata": {"path": str(path.parent)}},
         )
-    except CellExecutionError as exc:
-        raise NotebookFailed(
-            f"{path.name}: a cell raised {exc.ename}: {exc.evalue}\n{exc}"
-        ) from None
+        try:
+            client.execute(
+                env={
+                    **os.environ,
+                    "LINETRACK_HEADLESS": "1",
+                    "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+                    # matplotlib caches font files by path: one cache per venv stays valid
+                    "MPLCONFIGDIR": str(Path(sys.prefix) / "matplotlib"),
+                }
+            )
+        except CellExecutionError as exc:
+            raise NotebookFailed(
+                f"{path.name}: a cell raised {exc.ename}: {exc.evalue}\n{exc}"
+            ) from None
+        finally:
+            if km.has_kernel:
+                km.shutdown_kernel(now=False)
     return _normalise(nb)
 
 

@@ -5,6 +5,7 @@ It implements no equation of its own; each study names its equations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..numeric.scenario import Scenario
@@ -17,7 +18,10 @@ from .mounting import MountingStudy, mounting_analysis
 from .sampling import SamplingStudy, sampling_analysis
 from .saturation import SaturationStudy, saturation_analysis
 
-__all__ = ["MarginRow", "RobustnessReport", "margin_table", "run_all"]
+__all__ = ["STUDIES", "MarginRow", "RobustnessReport", "margin_table", "run_all"]
+
+#: The studies, in the order :func:`run_all` runs them.
+STUDIES = ("calibration", "mounting", "measurement", "sampling", "saturation", "image loop")
 
 
 @dataclass(frozen=True)
@@ -158,7 +162,11 @@ def margin_table(
 
 
 def run_all(
-    sc: Scenario, cfg: RobustnessConfig, *, image_frames: int | None = None
+    sc: Scenario,
+    cfg: RobustnessConfig,
+    *,
+    image_frames: int | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> RobustnessReport:
     """Every effect, with its margin, for ``linetrack robustness`` (Eqs. 6, 10-16 perturbed).
 
@@ -170,18 +178,27 @@ def run_all(
         The settings.
     image_frames : int, optional
         Limit the image-based loop (default: the whole horizon).
+    progress : callable, optional
+        Called with each study's name once it is done (a progress bar's hook).
 
     Returns
     -------
     RobustnessReport
         The six studies and the table of margins.
     """
+    done = progress or (lambda _name: None)
     cal = calibration_analysis(sc, cfg)
+    done("calibration")
     mount = mounting_analysis(sc, cfg)
+    done("mounting")
     meas = measurement_analysis(sc, cfg)
+    done("measurement")
     samp = sampling_analysis(sc, cfg)
+    done("sampling")
     sat = saturation_analysis(sc, cfg)
+    done("saturation")
     img = image_loop(sc, cfg, image_frames)
+    done("image loop")
     return RobustnessReport(
         calibration=cal,
         mounting=mount,
