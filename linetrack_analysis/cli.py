@@ -50,9 +50,18 @@ class InputError(ValueError):
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .paper import forms
     from .paper.verification import verify
 
-    report = verify()
+    with tqdm(total=len(forms.PRINTED) + 2, unit="step", file=sys.stderr, disable=None) as bar:
+
+        def step(label: str) -> None:
+            bar.set_postfix_str(label)
+            bar.update()
+
+        report = verify(progress=step)
     if args.json:
         print(_dumps(report))
     else:
@@ -123,7 +132,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out = _out_dir(args.out)
     result = simulate(scenario)
     summary = result.summary()
-    paths = _write_simulation(result, out)
+    paths = _write_simulation(result, out)  # the summary is computed once
     if args.json:
         print(_dumps(summary))
     else:
@@ -169,12 +178,25 @@ def _write_simulation(result, out: Path) -> list[Path]:
 
 
 def _print_summary(summary) -> None:
-    fin = summary.final
-    print(f"scenario: {summary.scenario}   status: {summary.status} {summary.message or ''}")
+    fin, world = summary.final, summary.final_world
     print(
-        f"final (t = {fin.t:g} s): x = {fin.x:.6g}, y = {fin.y:.3e}, theta = {fin.theta:.3e}, "
-        f"c1 = {fin.c1:.3e}, c3 = {fin.c3:.3e}"
+        f"scenario: {summary.scenario}   status: {summary.status}"
+        + (f" ({summary.message})" if summary.message else "")
     )
+    ini = summary.initial
+    print(
+        f"from (y, theta) = ({ini.y:.6g} m, {ini.theta:.6g} rad) relative to the line: "
+        f"(c1, c3) = ({ini.c1:.6g}, {ini.c3:.6g})"
+    )
+    print(
+        f"outcome: {summary.outcome}  (from records up to {summary.look_horizon:g} s; "
+        f"tail growth rate {_g(summary.growth_rate, '.3g')} /s)"
+    )
+    print(
+        f"final, relative to the line (t = {fin.t:g} s): along = {fin.x:.6g} m, "
+        f"y = {fin.y:.3e} m, theta = {fin.theta:.3e} rad, c1 = {fin.c1:.3e}, c3 = {fin.c3:.3e}"
+    )
+    print(f"  (world: x = {world.x:.6g} m, y = {world.y:.6g} m, theta = {world.theta:.6g} rad)")
     ts = summary.settling_time
     print(f"settling time: {'not settled' if ts is None else f'{ts:g} s'}  [{summary.settle_band}]")
     for name in ("c1", "c3", "y", "theta"):
@@ -186,6 +208,14 @@ def _print_summary(summary) -> None:
         f"V decreased monotonically: {summary.V_monotone} (largest rise {summary.V_max_increase:.2e})"
     )
     print(f"image and world models agree to {summary.image_world_max_diff:.2e}")
+    print("peaks and overshoots: relative to the line, over the output samples")
+    if summary.outcome != "converged":
+        print(
+            f"warning: the loop did not converge ({summary.outcome}): it ends "
+            f"{abs(fin.y):.3g} m from the line, heading {fin.theta:.3g} rad from it, "
+            f"after {fin.t:g} s",
+            file=sys.stderr,
+        )
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -237,10 +267,14 @@ def _g(value, fmt: str = ".3g") -> str:
 
 
 def _print_sweep(summary) -> None:
+    outcomes = ", ".join(f"{k} {v}" for k, v in summary.outcomes.items() if v)
     print(
-        f"closed loops: {summary.closed_loops}, converged: {summary.converged}, "
-        f"linear/nonlinear disagreements on y overshoot: {summary.disagreements}"
+        f"rows: {summary.closed_loops} ({summary.distinct_loops} distinct loops: rows with the same "
+        f"K2/K1, K3/K1, s and pose are one loop); outcomes: {outcomes}"
     )
+    poses = "; ".join(f"(y, theta) = ({y:g} m, {th:g} rad)" for y, th in summary.initial_poses)
+    print(f"initial poses, relative to the line: {poses}")
+    print(f"linear/nonlinear disagreements on y overshoot: {summary.disagreements}")
     print(f"criterion: {summary.criterion}")
     for label in ("best", "best_at_scenario_speed", "paper"):
         rec = getattr(summary, label)
@@ -248,10 +282,16 @@ def _print_sweep(summary) -> None:
             print(f"{label}: none meets the criterion")
             continue
         print(
-            f"{label}: K1 = {rec.K1:.4g}, K2 = {rec.K2:.4g}, K3 = {rec.K3:.4g}, s = {rec.s:.4g}: "
-            f"settling {_g(rec.settling_time, '.3f')} s, overshoot y {_g(rec.overshoot_y)}, "
-            f"peak |omega| {rec.peak_omega:.3g} rad/s, zeta {_g(rec.zeta)}"
+            f"{label}: K2/K1 = {rec.K2_over_K1:.4g}, K3/K1 = {rec.K3_over_K1:.4g}, s = {rec.s:.4g} "
+            f"(K1 = {rec.K1:.4g}, K2 = {rec.K2:.4g}, K3 = {rec.K3:.4g}): {rec.outcome}, "
+            f"zeta {_g(rec.zeta)}; worst over the poses: settling {_g(rec.settling_time, '.3f')} s, "
+            f"overshoot y {_g(rec.overshoot_y)}, peak |omega| {rec.peak_omega:.3g} rad/s"
         )
+        for pf in rec.per_pose:
+            print(
+                f"    from (y, theta) = ({pf.y0:g}, {pf.theta0:g}): {pf.outcome}, settling "
+                f"{_g(pf.settling_time, '.3f')} s, peak |omega| {pf.peak_omega:.3g} rad/s"
+            )
     v = summary.validation
     print(
         f"batch simulator vs {v.reference} on {v.sample} loops: max |error| = {v.max_abs_error:.2e}"
@@ -280,17 +320,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     except robustness.RobustnessError as exc:
         raise InputError(f"robustness config: {exc}") from None
     out = _out_dir(args.out)
-    from tqdm import tqdm
-
-    from .robustness.report import STUDIES
-
-    with tqdm(total=len(STUDIES), unit="study", file=sys.stderr, disable=None) as bar:
-
-        def step(name: str) -> None:
-            bar.set_postfix_str(name)
-            bar.update()
-
-        results = robustness.run_all(scenario, cfg, progress=step)
+    results = _robustness_with_progress(scenario, cfg)
     paths = _write_outputs(out, {"robustness.json": results}, results.plots())
     if args.json:
         print(_dumps(results))
@@ -302,7 +332,23 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robustness_with_progress(scenario, cfg):
+    from tqdm import tqdm
+
+    from . import robustness
+    from .robustness.report import STUDIES
+
+    with tqdm(total=len(STUDIES), unit="study", file=sys.stderr, disable=None) as bar:
+
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update()
+
+        return robustness.run_all(scenario, cfg, progress=step)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
+    from . import robustness
     from .numeric import sweep
     from .numeric.linearization import linearize
     from .numeric.scenario import paper_scenario
@@ -320,22 +366,39 @@ def _cmd_report(args: argparse.Namespace) -> int:
     print("report: sweeping the default grid", file=sys.stderr, flush=True)
     result = sweep.run_sweep(sweep.default_grid(), scenario)
     paths += _write_sweep(result, out / "sweep")
+    print("report: the robustness studies", file=sys.stderr, flush=True)
+    rob = _robustness_with_progress(scenario, robustness.RobustnessConfig())
+    paths += _write_outputs(out / "robustness", {"robustness.json": rob}, rob.plots())
     if not args.skip_notebooks:
+        import tempfile
+
+        from .publish import results
         from .publish.notebooks import NotebookFailed, build_reports
 
         facts = {
             "verification": ver.to_json(),
             "linearization": lin.to_json(),
             "sweep": result.summary().to_json(),
+            "robustness": rob.to_json()["table"],
+            "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
         }
-        try:
-            paths += build_reports(out, facts)
-        except (NotebookFailed, RuntimeError) as exc:
-            print(
-                f"linetrack: report failed; the previous PDFs are left in place.\n{exc}",
-                file=sys.stderr,
-            )
-            return 1
+        with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
+            results.store(Path(stored), sweep=result, robustness=rob)  # each runs once
+            previous = os.environ.get(results.ENV)
+            os.environ[results.ENV] = stored
+            try:
+                paths += build_reports(out, facts)
+            except (NotebookFailed, RuntimeError) as exc:
+                print(
+                    f"linetrack: report failed; the previous PDFs are left in place.\n{exc}",
+                    file=sys.stderr,
+                )
+                return 1
+            finally:
+                if previous is None:
+                    os.environ.pop(results.ENV, None)
+                else:
+                    os.environ[results.ENV] = previous
     for path in paths:
         print(f"wrote {path}")
     return 0

@@ -48,6 +48,14 @@ DEFAULTS: dict[str, Any] = {
     # -- the tight-tolerance reference every fast path is checked against (CVODES)
     "reference.rtol": 1e-12,
     "reference.atol": 1e-14,
+    # -- outcomes (numeric.outcome): read from the record's tail, in windows; a verdict holds
+    #    once a record twice as long agrees, up to max_look horizons
+    "outcome.tail_fraction": 0.5,
+    "outcome.windows": 4,
+    "outcome.growth_factor": 3.0,
+    "outcome.max_look": 16.0,
+    # -- margins found on a grid are bisected to this relative width (numeric.bisection)
+    "margins.rtol": 1e-3,
     # -- the linearisation: relative band around zeta = 1 called critical damping
     "linearization.critical_tol": 1e-9,
     # -- gain sweeps (numeric.sweep): the grid file's [limits] and [integration]
@@ -84,6 +92,8 @@ DEFAULTS: dict[str, Any] = {
     "robustness.frame_rate_factor": 1.2,
     "robustness.line_width_m": 0.03,
     "robustness.supersample": 2,
+    # the loop on rendered images looks at most this many horizons (rendering is slow)
+    "robustness.image_max_look": 2.0,
     "robustness.ransac_trials": 200,
     "robustness.mounting_span_h": 2.0,
     "robustness.mounting_grid": 401,

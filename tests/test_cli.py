@@ -42,12 +42,25 @@ def test_report_writes_markdown_and_json(tmp_path):
     md = (out / "verification.md").read_text()
     assert "| (7) | **differs**" in md
     assert json.loads((out / "verification.json").read_text())["consistent"] is True
+    # the folders reports/README.md promises, the robustness study among them
+    rob = json.loads((out / "robustness" / "robustness.json").read_text())
+    assert rob["sampling"]["nonlinear_one_frame_more"]["outcome"] != "converged"
+    assert (out / "robustness" / "sampling.png").is_file()
+    assert (out / "sweep" / "sweep.csv").is_file() and (
+        out / "simulation" / "summary.json"
+    ).is_file()
 
 
 def test_report_is_reproducible(tmp_path):
     for name in ("a", "b"):
         assert main(["report", "--out", str(tmp_path / name), "--skip-notebooks"]) == 0
-    for fname in ("verification.md", "verification.json"):
+    for fname in (
+        "verification.md",
+        "verification.json",
+        "robustness/robustness.json",
+        "sweep/sweep.csv",
+        "simulation/summary.json",
+    ):
         assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
 
 

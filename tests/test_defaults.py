@@ -29,7 +29,7 @@ GRID_KEYS = {
 def _readme_table(first_header: str) -> dict[str, str]:
     """``key -> default`` of the README table whose header starts ``| key | default |`` and
     whose first row names ``first_header``."""
-    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    lines = (ROOT / "docs" / "reference.md").read_text(encoding="utf-8").splitlines()
     start = next(
         i
         for i, line in enumerate(lines)
@@ -120,7 +120,7 @@ def test_every_robustness_key_has_a_default_and_nothing_else_is_a_config_key():
 def test_the_readme_ranges_table_is_the_ranges_table():
     from linetrack_analysis.limits import RANGES
 
-    lines = (ROOT / "README.md").read_text(encoding="utf-8").splitlines()
+    lines = (ROOT / "docs" / "reference.md").read_text(encoding="utf-8").splitlines()
     start = lines.index("| key | min | max |")
     table = {}
     for line in lines[start + 2 :]:

@@ -161,8 +161,40 @@ def test_delay_margin_linear_and_nonlinear():
     assert not sampling.stable_sampled(sc, 1 / 30, dmax + 1)
     assert res.nonlinear_at_max_delay.converged
     # far beyond the margin the nonlinear loop does not settle either
-    far = sampling.sampled_figures(sampled.simulate_sampled(sc, 30.0, 4 * (dmax + 1)), sc)
+    run, verdict = sampling.sampled_verdict(sc, 30.0, 4 * (dmax + 1))
+    far = sampling.sampled_figures(run, sc, verdict)
     assert not far.converged
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_sampled_outcomes_agree_with_the_discrete_poles(delay):
+    # the paper's gains at 30 fps: stable without latency, unstable with one frame; a 20 s
+    # record with one frame ends inside the band (it grows only later), the verdict must not
+    _, verdict = sampling.sampled_verdict(SC, 30.0, delay)
+    stable = sampling.stable_sampled(SC, 1 / 30, delay)
+    assert (verdict.outcome == "converged") == stable
+    assert verdict.look_horizon >= 2 * SC.horizon
+    if not stable:
+        assert verdict.growth_rate is not None and verdict.look_horizon > SC.horizon
+
+
+def test_one_frame_of_latency_is_past_the_margin_at_the_papers_gains():
+    margins = sampling.sampling_analysis(SC, CFG).margins
+    assert margins.max_stable_delay_frames == 0
+    assert 0 < margins.delay_margin_s < 1 / CFG.frame_rate
+    tau = margins.delay_margin_s
+    radius = [
+        np.max(np.abs(np.linalg.eigvals(sampling.delayed_loop_matrix(SC, 1 / 30, d))))
+        for d in (tau * 0.99, tau * 1.01)
+    ]
+    assert radius[0] < 1 < radius[1]
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_fractional_delay_matrix_matches_whole_frames(delay):
+    whole = np.sort(np.abs(np.linalg.eigvals(sampling.discrete_loop(SC, 1 / 30, delay).A)))
+    frac = np.sort(np.abs(np.linalg.eigvals(sampling.delayed_loop_matrix(SC, 1 / 30, delay / 30))))
+    np.testing.assert_allclose(frac[-whole.size :], whole, atol=1e-9)
 
 
 def test_delay_study_gains_are_configurable_and_include_the_scenarios():
@@ -294,7 +326,7 @@ def test_a_rotated_line_gives_the_same_robustness_figures():
     base = robustness.run_all(SC, cfg, image_frames=30).to_json()
     turned = robustness.run_all(rotated, cfg, image_frames=30).to_json()
     # the noise study is the sensitive one: it once changed from 0.104 to 0.120 rad
-    assert base["measurement"]["steady_std_theta_rad"] > 0.05
+    assert base["measurement"]["steady_std_theta_rad"] > 1e-4
     _assert_same_numbers(base, turned)
 
 

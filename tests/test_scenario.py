@@ -143,7 +143,7 @@ def test_partial_file_takes_the_rest_from_the_paper(tmp_path):
 def test_every_schema_key_is_documented_in_the_readme():
     from conftest import ROOT
 
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "reference.md").read_text()
     for table, keys in SCHEMA.items():
         for key in keys:
             name = f"{table}.{key}" if table else key

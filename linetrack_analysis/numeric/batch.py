@@ -66,6 +66,8 @@ __all__ = [
 
 #: Meaning of the kernel's status codes (see :data:`.status.BATCH_CODES`).
 STATUS = dict(enumerate(BATCH_CODES))
+#: Where in each step (fractions of it) the peak of |omega| is also looked for, on the interpolant.
+OMEGA_PROBES = (0.25, 0.5, 0.75)
 #: Columns of :attr:`BatchResult.metrics`.
 METRIC_COLUMNS = (
     "status",
@@ -159,6 +161,13 @@ def _kernel():
             crossy = max(crossy, -sgy * ym)
         (wv,) = omega_fn(y1a, y1b, p[0], p[1], p[2], p[3], p[4], p[5])
         peakw = max(peakw, abs(wv))
+        for sfr in OMEGA_PROBES:  # omega between the steps, on the cubic interpolant
+            (wv,) = omega_fn(
+                hermite(sfr, y0a, f0a, y1a, f1a, hh),
+                hermite(sfr, y0b, f0b, y1b, f1b, hh),
+                p[0], p[1], p[2], p[3], p[4], p[5],
+            )  # fmt: skip
+            peakw = max(peakw, abs(wv))
         return peak1, peak3, peaky, peakw, cross1, cross3, crossy
 
     @numba.njit(**JIT_OPTIONS)

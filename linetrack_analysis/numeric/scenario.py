@@ -399,4 +399,6 @@ def load_scenario(path: str | Path | None) -> Scenario:
         data = load_toml(path, "--scenario")
     except InputFileError as exc:
         raise ScenarioError(str(exc)) from None
+    if "name" not in data:  # a file of one's own is not "paper": it is named after itself
+        data = {"name": Path(path).stem, **data}
     return scenario_from_dict(data)

@@ -32,7 +32,8 @@ from ..files import atomic_write
 from ..records import Record
 from ..symbolic import kinematics
 from ..symbolic.symbols import c1, c3, f, h, theta, y
-from . import casadi_model, closed_loop, metrics
+from . import casadi_model, closed_loop, metrics, outcome
+from .outcome import Outcome, Verdict
 from .scenario import Scenario
 from .status import Status
 
@@ -44,10 +45,12 @@ __all__ = [
     "Peaks",
     "SimulationResult",
     "SimulationSummary",
+    "WorldPose",
     "domain_end",
     "initial_coefficients",
     "reference_image_trajectories",
     "simulate",
+    "simulation_verdict",
     "state_for_coefficients",
     "write_csv",
 ]
@@ -267,31 +270,51 @@ class SimulationResult:
             to the line), peak ``|omega|``, whether V decreased monotonically,
             and the image/world agreement.
         """
+        cached = self.__dict__.get("_summary")
+        if cached is not None:  # the verdict's longer look runs once
+            return cached
         sc = self.scenario
         rel_theta, rel_y = self.relative_pose
+        along, _, _ = sc.to_line_frame(self.x, self.y, self.theta)
+        verdict = simulation_verdict(sc)
+        if self.status != Status.OK:
+            verdict = Verdict(outcome.outcome_of(self.status), None, float(self.t[-1]))
         signals = {"c1": self.c1, "c3": self.c3, "y": rel_y, "theta": rel_theta}
         settle = metrics.settling_time(self.t, np.vstack([self.c1, self.c3]), sc.settle_fraction)
         ok_v, rise = metrics.monotone_nonincreasing(self.V)
         k = -1
-        return SimulationSummary(
+        result = SimulationSummary(
             scenario=sc.name,
             status=self.status,
             message=self.message or None,
             samples=int(self.t.size),
-            initial=InitialState(c1=float(self.c1[0]), c3=float(self.c3[0]), V=float(self.V[0])),
+            initial=InitialState(
+                y=float(rel_y[0]),
+                theta=float(rel_theta[0]),
+                c1=float(self.c1[0]),
+                c3=float(self.c3[0]),
+                V=float(self.V[0]),
+            ),
+            outcome=verdict.outcome,
+            growth_rate=verdict.growth_rate,
+            look_horizon=verdict.look_horizon,
             final=FinalState(
                 t=float(self.t[k]),
-                x=float(self.x[k]),
-                y=float(self.y[k]),
-                theta=float(self.theta[k]),
+                x=float(along[k]),
+                y=float(rel_y[k]),
+                theta=float(rel_theta[k]),
                 c1=float(self.c1[k]),
                 c3=float(self.c3[k]),
                 omega=float(self.omega[k]),
                 V=float(self.V[k]),
             ),
-            settle_band=f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from then on",
+            final_world=WorldPose(
+                x=float(self.x[k]), y=float(self.y[k]), theta=float(self.theta[k])
+            ),
+            settle_band=f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from "
+            f"then on, read on the output samples (dt = {sc.dt:g} s)",
             settling_time=settle,
-            converged=self.status == Status.OK and settle is not None,
+            converged=verdict.outcome == Outcome.CONVERGED,
             peak=Peaks(
                 **{name: metrics.peak(z) for name, z in signals.items()},
                 omega=metrics.peak(self.omega),
@@ -301,31 +324,57 @@ class SimulationResult:
             V_max_increase=rise,
             image_world_max_diff=self.image_world_max_diff,
         )
+        object.__setattr__(self, "_summary", result)
+        return result
 
 
 @dataclass(frozen=True)
 class InitialState(Record):
-    """The measured coefficients and V at ``t = 0`` (Eqs. 6, 12).
+    """The initial pose relative to the line, its measured coefficients and V (Eqs. 4, 6, 12).
 
     Attributes
     ----------
+    y, theta : float
+        Signed distance from the line [m] and heading from its direction [rad].
     c1, c3, V : float
-        Values.
+        Values at ``t = 0``.
     """
 
+    y: float
+    theta: float
     c1: float
     c3: float
     V: float
 
 
 @dataclass(frozen=True)
-class FinalState(Record):
-    """The last sample of a run (Eqs. 6, 10, 12, 14).
+class WorldPose(Record):
+    """A pose in world coordinates (Eq. 10).
 
     Attributes
     ----------
-    t, x, y, theta, c1, c3, omega, V : float
-        Time, world pose, measured coefficients, input, Lyapunov function.
+    x, y, theta : float
+        Position [m] and heading from the world x axis [rad].
+    """
+
+    x: float
+    y: float
+    theta: float
+
+
+@dataclass(frozen=True)
+class FinalState(Record):
+    """The last sample of a run, relative to the line (Eqs. 6, 10, 12, 14).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    x, y, theta : float
+        The pose relative to the line: distance along it from the foot of
+        its ``point``, signed distance from it, heading from its direction.
+    c1, c3, omega, V : float
+        Measured coefficients, input, Lyapunov function.
     """
 
     t: float
@@ -387,16 +436,25 @@ class SimulationSummary(Record):
         Samples recorded.
     initial : InitialState
         At ``t = 0``.
+    outcome : Outcome
+        What the loop did, from a longer look (:func:`simulation_verdict`).
+    growth_rate : float or None
+        The tail's growth rate in that look [1/s].
+    look_horizon : float
+        Its length [s].
     final : FinalState
-        At the last sample.
+        At the last sample, relative to the line.
+    final_world : WorldPose
+        The same pose in world coordinates.
     settle_band : str
         The settling band in words.
     settling_time : float or None
         Entry into the band for good; None if the record ends outside it.
     converged : bool
-        ``ok`` and settled.
+        The outcome is ``converged``.
     peak : Peaks
-        Peaks of ``c1, c3, y, theta, omega``.
+        Peaks of ``c1, c3, y, theta, omega`` over the output samples (pose
+        relative to the line).
     overshoot : Overshoots
         Overshoots of ``c1, c3, y, theta``.
     V_monotone : bool
@@ -412,7 +470,11 @@ class SimulationSummary(Record):
     message: str | None
     samples: int
     initial: InitialState
+    outcome: Outcome
+    growth_rate: float | None
+    look_horizon: float
     final: FinalState
+    final_world: WorldPose
     settle_band: str
     settling_time: float | None
     converged: bool
@@ -452,6 +514,48 @@ def domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -
     bad |= np.abs(image_c[0]) >= 1 / math.tan(margin)
     idx = np.nonzero(bad)[0]
     return int(idx[0]) if idx.size else states.shape[1]
+
+
+def simulation_verdict(scenario: Scenario) -> Verdict:
+    """The outcome of the scenario's run of Eqs. (11) + (14), from a longer look.
+
+    The image model (Eq. 11 closed by Eq. 14, CVODES at the scenario's
+    tolerances) is run over records of doubling length
+    (:func:`.outcome.look_longer`); a record ends early where ``|c1|``
+    reaches ``cot(model.domain_margin)`` (``|theta| -> pi/2``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The loop, its initial pose and horizon.
+
+    Returns
+    -------
+    Verdict
+        Outcome, growth rate of the tail and the length of the look.
+    """
+    p = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
+    c0 = np.array(initial_coefficients(scenario))
+    limit = 1 / math.tan(get_default("model.domain_margin"))
+
+    def run(T: float):
+        n = math.floor(T / scenario.dt + 1e-9) + 1
+        t = np.linspace(0.0, (n - 1) * scenario.dt, n)
+        c, status, _ = integrate(
+            casadi_model.image_closed_loop(), c0, [p], t, scenario.rtol, scenario.atol
+        )
+        t = t[: c.shape[1]]
+        bad = np.nonzero(~np.isfinite(c).all(axis=0) | (np.abs(c[0]) >= limit))[0]
+        if bad.size:
+            return (
+                t[: max(1, bad[0])],
+                np.abs(c[:, : max(1, bad[0])]).max(axis=0),
+                Status.LEFT_DOMAIN,
+            )
+        return t, np.abs(c).max(axis=0), status
+
+    band = scenario.settle_fraction * float(np.abs(c0).max())
+    return outcome.look_longer(run, scenario.horizon, band)
 
 
 def simulate(scenario: Scenario) -> SimulationResult:

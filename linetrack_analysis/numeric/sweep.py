@@ -46,15 +46,19 @@ from ..defaults import get_default
 from ..limits import check_range
 from ..records import Record
 from . import batch, closed_loop, linearization, metrics, simulation
+from .outcome import Outcome
 from .scenario import Scenario
+from .status import BATCH_CODES, Status
 
 __all__ = [
     "AXES",
     "CSV_COLUMNS",
     "GRID_SCHEMA",
+    "NORMALISATION",
     "GainPoint",
     "Grid",
     "GridError",
+    "PoseFigures",
     "SweepEstimate",
     "SweepResult",
     "SweepSummary",
@@ -63,6 +67,7 @@ __all__ = [
     "check_grid",
     "check_linear_against_control",
     "default_grid",
+    "distinct_loops",
     "estimate",
     "grid_from_dict",
     "load_grid",
@@ -86,10 +91,10 @@ GRID_SCHEMA: dict[str, dict[str, str]] = {
 }
 AXES = ("K1", "K2", "K3", "s")
 CSV_COLUMNS = (
-    "K1", "K2", "K3", "s", "ic",
+    "K1", "K2", "K3", "s", "ic", "K2_over_K1", "K3_over_K1", "loop",
     "zeta", "omega_n", "slowest_pole", "damping",
     "linear_overshoot_c1", "linear_overshoot_c3", "linear_settling_time",
-    "converged", "status", "settling_time",
+    "outcome", "converged", "status", "settling_time",
     "overshoot_c1", "overshoot_c3", "overshoot_y", "overshoot_theta", "peak_omega",
     "disagree",
 )  # fmt: skip
@@ -396,7 +401,7 @@ def estimate(grid: Grid, loops_per_second: float | None = None) -> SweepEstimate
     --------
     >>> est = estimate(default_grid(), loops_per_second=1000.0)
     >>> est.loops, est.seconds
-    (4840, 4.84)
+    (1352, 1.352)
     """
     n = grid.n_points * max(1, len(grid.poses))
     return SweepEstimate(
@@ -410,10 +415,15 @@ def estimate(grid: Grid, loops_per_second: float | None = None) -> SweepEstimate
 class GainPoint(Record):
     """One point of the grid over all its initial poses (Eqs. 11 + 14, linear and nonlinear).
 
+    The law (14) is homogeneous of degree 0 in the gains: the loop is fixed by
+    ``K2/K1``, ``K3/K1`` and ``s``; ``K1, K2, K3`` are one representative.
+
     Attributes
     ----------
     K1, K2, K3, s : float
         Gains and speed.
+    K2_over_K1, K3_over_K1 : float
+        The ratios that define the loop.
     zeta, omega_n, slowest_pole : float or None
         Linear damping ratio, natural frequency, largest real part of the poles.
     damping : str
@@ -423,15 +433,22 @@ class GainPoint(Record):
     overshoot_y, overshoot_theta : float or None
         The largest overshoots over the initial poses.
     peak_omega : float
-        The largest peak ``|omega|`` [rad/s].
+        The largest peak ``|omega|`` over the initial poses [rad/s], refined
+        between the integrator's steps.
     converged : bool
         Converged from every initial pose.
+    outcome : str
+        The worst outcome over the initial poses.
+    per_pose : tuple of PoseFigures
+        The figures from each initial pose.
     """
 
     K1: float
     K2: float
     K3: float
     s: float
+    K2_over_K1: float
+    K3_over_K1: float
     zeta: float | None
     omega_n: float | None
     slowest_pole: float | None
@@ -441,6 +458,38 @@ class GainPoint(Record):
     overshoot_theta: float | None
     peak_omega: float
     converged: bool
+    outcome: str
+    per_pose: tuple[PoseFigures, ...]
+
+
+@dataclass(frozen=True)
+class PoseFigures(Record):
+    """One grid point's run from one initial pose (Eqs. 11 + 14, batch RODAS4).
+
+    Attributes
+    ----------
+    y0, theta0 : float
+        The initial pose relative to the line [m, rad].
+    outcome : str
+        What the loop did (see :mod:`.outcome`).
+    settling_time : float or None
+        Entry into the band for good; None if not settled within the horizon.
+    overshoot_y : float or None
+        Overshoot of ``y``.
+    peak_omega : float
+        Peak ``|omega|`` [rad/s], refined between the integrator's steps.
+    """
+
+    y0: float
+    theta0: float
+    outcome: str
+    settling_time: float | None
+    overshoot_y: float | None
+    peak_omega: float
+
+
+#: The order of badness of outcomes: a grid point's outcome is its worst pose's.
+_OUTCOME_ORDER = tuple(str(o) for o in Outcome)
 
 
 @dataclass(frozen=True)
@@ -500,7 +549,17 @@ class SweepSummary(Record):
     scenario : str
         The scenario's name.
     grid_points, closed_loops, converged, disagreements, linear_underdamped : int
-        Counts.
+        Counts (rows of the grid, grid points times initial poses).
+    distinct_loops : int
+        Closed loops simulated: rows with the same ``K2/K1``, ``K3/K1``, ``s``
+        and initial pose are one loop (the law is homogeneous of degree 0 in
+        the gains), simulated once.
+    outcomes : dict
+        Rows per outcome.
+    initial_poses : tuple
+        The initial poses ``(y, theta)`` relative to the line of every row.
+    normalisation : str
+        How the gains are reported.
     criterion : str
         What "best" means.
     best, best_at_scenario_speed : GainPoint or None
@@ -516,7 +575,11 @@ class SweepSummary(Record):
     scenario: str
     grid_points: int
     closed_loops: int
+    distinct_loops: int
     converged: int
+    outcomes: dict[str, int]
+    initial_poses: tuple[tuple[float, float], ...]
+    normalisation: str
     disagreements: int
     linear_underdamped: int
     criterion: str
@@ -573,7 +636,13 @@ class SweepResult:
             scenario=self.scenario.name,
             grid_points=self.grid.n_points,
             closed_loops=int(r["K1"].size),
+            distinct_loops=int(np.unique(r["loop"]).size),
             converged=int(np.sum(r["converged"])),
+            outcomes={o: int(np.sum(r["outcome"] == o)) for o in _OUTCOME_ORDER},
+            initial_poses=tuple(
+                (float(y), float(th)) for y, th in _poses(self.grid, self.scenario)
+            ),
+            normalisation=NORMALISATION,
             disagreements=int(np.sum(r["disagree"])),
             linear_underdamped=int(np.sum(r["damping"] == "underdamped")),
             criterion=(
@@ -588,9 +657,57 @@ class SweepResult:
         )
 
 
+#: How gains are reported: the loop depends on the ratios only (the law is homogeneous of degree 0).
+NORMALISATION = (
+    "the law (14) is homogeneous of degree 0 in (K1, K2, K3): a loop is fixed by K2/K1, K3/K1 "
+    "and s; gains are quoted as ratios, with K1 as the grid gives it"
+)
+
+
+def _poses(grid: Grid, scenario: Scenario) -> list[tuple[float, float]]:
+    return list(grid.poses or [tuple(reversed(scenario.relative_pose))])
+
+
 def _c0_list(grid: Grid, scenario: Scenario) -> list[tuple[float, float]]:
-    poses = grid.poses or [tuple(reversed(scenario.relative_pose))]
-    return [closed_loop.coefficients_of_pose(yv, th, scenario.f, scenario.h) for yv, th in poses]
+    return [
+        closed_loop.coefficients_of_pose(yv, th, scenario.f, scenario.h)
+        for yv, th in _poses(grid, scenario)
+    ]
+
+
+def distinct_loops(params: np.ndarray, ic: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct closed loops among rows of gains, speeds and initial poses (Eq. 14, degree 0).
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)`` rows ``(K1, K2, K3, f, h, s)``.
+    ic : numpy.ndarray
+        ``(N,)`` the initial pose of each row.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(first, inverse)``: the index of one row of each distinct loop, and
+        for every row the number of its loop. Loops are the same when
+        ``K2/K1``, ``K3/K1``, ``f``, ``h``, ``s`` agree to 12 significant digits.
+
+    Examples
+    --------
+    >>> p = np.array([[0.1, 3, 10, 1, 1, 0.5], [0.2, 6, 20, 1, 1, 0.5], [0.1, 1, 10, 1, 1, 0.5]])
+    >>> distinct_loops(p, np.zeros(3, dtype=int))
+    (array([0, 2]), array([0, 0, 1]))
+    """
+    key = np.column_stack(
+        [params[:, 1] / params[:, 0], params[:, 2] / params[:, 0], params[:, 3:6], ic]
+    )
+    digits = np.floor(np.log10(np.where(key == 0, 1.0, np.abs(key))))
+    rounded = np.round(key / 10.0**digits, 11) * 10.0**digits
+    _, first, inverse = np.unique(rounded, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # number loops in the order of their first row
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return first[order], rank[inverse.ravel()]
 
 
 def _linear_metrics(
@@ -626,6 +743,7 @@ def _nonlinear_metrics(
         os_y = np.where(y0 != 0, col("cross_y") / np.abs(y0), np.nan)
     return {
         "status": np.array([str(batch.STATUS[s]) for s in status]),
+        "outcome": _outcomes(status, settle),
         "converged": (status == 0) & np.isfinite(settle),
         "settling_time": settle,
         "overshoot_c1": os_c1,
@@ -634,6 +752,23 @@ def _nonlinear_metrics(
         "peak_omega": col("peak_omega"),
         "overshoot_y": os_y,
     }
+
+
+def _outcomes(status: np.ndarray, settle: np.ndarray) -> np.ndarray:
+    """The outcome of each batch run (see :mod:`.outcome`; Eqs. 11 + 14, 12, 16).
+
+    The continuous loop has the Lyapunov function (12), non-increasing along
+    every run inside the domain (Eq. 16), and a stable linearisation for
+    positive gains: a run that reached its horizon is ``converged`` if it
+    settled (and then stays), ``bounded`` if not (V bounds it; it is too slow
+    to settle within the horizon). It cannot diverge without leaving the domain.
+    """
+    out = np.full(status.shape, str(Outcome.FAILED), dtype=object)
+    ok = status == BATCH_CODES.index(Status.OK)
+    out[ok & np.isfinite(settle)] = str(Outcome.CONVERGED)
+    out[ok & ~np.isfinite(settle)] = str(Outcome.BOUNDED)
+    out[status == BATCH_CODES.index(Status.LEFT_DOMAIN)] = str(Outcome.LEFT_DOMAIN)
+    return out.astype(str)
 
 
 def _corners(grid: Grid) -> np.ndarray:
@@ -761,30 +896,35 @@ def run_sweep(
         [pts[:, 0], pts[:, 1], pts[:, 2], np.full(n, scenario.f), np.full(n, scenario.h), pts[:, 3]]
     )
     t_lin = np.linspace(0.0, scenario.horizon, get_default("sweep.linear_samples"))
+    first, loop = distinct_loops(params, ic)
+    u_params, u_c0 = params[first], c0[first]
+    n_u = first.size
     cols: dict[str, list[np.ndarray]] = {}
     t_lin_s = t_nl_s = 0.0
-    for lo in range(0, n, grid.chunk):
-        sl = slice(lo, min(n, lo + grid.chunk))
+    for lo in range(0, n_u, grid.chunk):
+        sl = slice(lo, min(n_u, lo + grid.chunk))
         t0 = time.perf_counter()
-        lin = _linear_metrics(params[sl], c0[sl], t_lin, scenario.settle_fraction)
+        lin = _linear_metrics(u_params[sl], u_c0[sl], t_lin, scenario.settle_fraction)
         t_lin_s += time.perf_counter() - t0
         t0 = time.perf_counter()
         res = batch.simulate_batch(
-            params[sl],
-            c0[sl],
+            u_params[sl],
+            u_c0[sl],
             scenario.horizon,
             rtol=grid.rtol,
             atol=grid.atol,
             settle_fraction=scenario.settle_fraction,
         )
         t_nl_s += time.perf_counter() - t0
-        nl = _nonlinear_metrics(res, c0[sl], scenario)
+        nl = _nonlinear_metrics(res, u_c0[sl], scenario)
         for key, val in {**lin, **nl}.items():
             cols.setdefault(key, []).append(val)
         if progress:
-            progress(sl.stop - sl.start)
-    rows = {key: np.concatenate(vals) for key, vals in cols.items()}
+            progress(int(np.sum((loop >= sl.start) & (loop < sl.stop))))
+    rows = {key: np.concatenate(vals)[loop] for key, vals in cols.items()}
     rows.update({"K1": pts[:, 0], "K2": pts[:, 1], "K3": pts[:, 2], "s": pts[:, 3], "ic": ic})
+    rows.update({"K2_over_K1": pts[:, 1] / pts[:, 0], "K3_over_K1": pts[:, 2] / pts[:, 0]})
+    rows["loop"] = loop
     tol = grid.overshoot_tol
     lin_y = np.nan_to_num(rows["linear_overshoot_c3"], nan=0.0) > tol
     nl_y = np.nan_to_num(rows["overshoot_y"], nan=0.0) > tol
@@ -792,10 +932,11 @@ def run_sweep(
     t0 = time.perf_counter()
     validation = _validate(grid, scenario, points, c0s)
     t_val = time.perf_counter() - t0
-    best = _best(rows, grid, n_ic)
+    poses = _poses(grid, scenario)
+    best = _best(rows, grid, n_ic, poses)
     same = np.isclose(rows["s"], scenario.s)
     best_same_speed = (
-        _best({k: v[same] for k, v in rows.items()}, grid, n_ic) if same.any() else None
+        _best({k: v[same] for k, v in rows.items()}, grid, n_ic, poses) if same.any() else None
     )
     paper = _paper_point(scenario, grid, c0s)
     timing = SweepTiming(
@@ -804,7 +945,7 @@ def run_sweep(
         nonlinear_seconds=t_nl_s,
         validation_seconds=t_val,
         total_seconds=time.perf_counter() - t_start,
-        nonlinear_loops_per_second=n / t_nl_s if t_nl_s > 0 else None,
+        nonlinear_loops_per_second=n_u / t_nl_s if t_nl_s > 0 else None,
     )
     return SweepResult(
         rows={k: rows[k] for k in CSV_COLUMNS},
@@ -818,7 +959,9 @@ def run_sweep(
     )
 
 
-def _point_record(rows: dict[str, np.ndarray], mask: np.ndarray) -> GainPoint:
+def _point_record(
+    rows: dict[str, np.ndarray], mask: np.ndarray, poses: list[tuple[float, float]]
+) -> GainPoint:
     def num(v: Any) -> float | None:
         v = float(v)
         return v if math.isfinite(v) else None
@@ -826,11 +969,24 @@ def _point_record(rows: dict[str, np.ndarray], mask: np.ndarray) -> GainPoint:
     i = int(np.nonzero(mask)[0][0])
     sub = {k: rows[k][mask] for k in rows}
     converged = bool(np.all(sub["converged"]))
+    per_pose = tuple(
+        PoseFigures(
+            y0=float(poses[int(sub["ic"][j])][0]),
+            theta0=float(poses[int(sub["ic"][j])][1]),
+            outcome=str(sub["outcome"][j]),
+            settling_time=num(sub["settling_time"][j]),
+            overshoot_y=num(sub["overshoot_y"][j]),
+            peak_omega=float(sub["peak_omega"][j]),
+        )
+        for j in range(int(mask.sum()))
+    )
     return GainPoint(
         K1=float(rows["K1"][i]),
         K2=float(rows["K2"][i]),
         K3=float(rows["K3"][i]),
         s=float(rows["s"][i]),
+        K2_over_K1=float(rows["K2"][i] / rows["K1"][i]),
+        K3_over_K1=float(rows["K3"][i] / rows["K1"][i]),
         zeta=num(rows["zeta"][i]),
         omega_n=num(rows["omega_n"][i]),
         slowest_pole=num(rows["slowest_pole"][i]),
@@ -840,10 +996,14 @@ def _point_record(rows: dict[str, np.ndarray], mask: np.ndarray) -> GainPoint:
         overshoot_theta=num(np.nanmax(sub["overshoot_theta"])),
         peak_omega=float(np.max(sub["peak_omega"])),
         converged=converged,
+        outcome=max((str(o) for o in sub["outcome"]), key=_OUTCOME_ORDER.index),
+        per_pose=per_pose,
     )
 
 
-def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> GainPoint | None:
+def _best(
+    rows: dict[str, np.ndarray], grid: Grid, n_ic: int, poses: list[tuple[float, float]]
+) -> GainPoint | None:
     n_pts = rows["K1"].size // n_ic
     settle = rows["settling_time"].reshape(n_pts, n_ic)
     ok = rows["converged"].reshape(n_pts, n_ic).all(axis=1)
@@ -859,7 +1019,7 @@ def _best(rows: dict[str, np.ndarray], grid: Grid, n_ic: int) -> GainPoint | Non
     k = int(np.argmin(worst_settle))
     mask = np.zeros(rows["K1"].size, dtype=bool)
     mask[k * n_ic : (k + 1) * n_ic] = True
-    return _point_record(rows, mask)
+    return _point_record(rows, mask, poses)
 
 
 def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]]) -> GainPoint:
@@ -884,8 +1044,9 @@ def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]])
         "K2": params[:, 1],
         "K3": params[:, 2],
         "s": params[:, 5],
+        "ic": np.arange(len(c0)),
     }
-    return _point_record(rows, np.ones(len(c0), dtype=bool))
+    return _point_record(rows, np.ones(len(c0), dtype=bool), _poses(grid, scenario))
 
 
 def check_linear_against_control(result: SweepResult, sample: int = 20, seed: int = 0) -> float:

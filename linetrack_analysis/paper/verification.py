@@ -27,7 +27,7 @@ LaSalle's invariant set): the exit status of ``linetrack check``.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -703,7 +703,9 @@ def _findings() -> dict[str, Any]:
         ],
         "kurashiki": {
             "correct_sign_factor": _string(kurashiki.corrected_sign_factor()),
+            "correct_sign_factor_latex": sp.latex(kurashiki.corrected_sign_factor()),
             "eq7_agrees_when": _string(analysis.agrees_when),
+            "eq7_agrees_latex": sp.latex(analysis.agrees_when),
             "eq7_differs_when": _string(analysis.differs_when),
             "recovery_case_split": {k: _string(v) for k, v in split.items()},
             "eq7_per_convention": [
@@ -719,8 +721,14 @@ def _findings() -> dict[str, Any]:
     }
 
 
-def verify() -> VerificationReport:
+def verify(progress: Callable[[str], None] | None = None) -> VerificationReport:
     """Compare every printed equation, Eqs. (1)-(16), with its derivation.
+
+    Parameters
+    ----------
+    progress : callable, optional
+        Called with a label after each equation, the checks and the findings
+        (``len(paper.PRINTED) + 2`` calls; a progress bar's hook).
 
     Returns
     -------
@@ -733,6 +741,7 @@ def verify() -> VerificationReport:
     >>> report.consistent, [(c.id, c.verdict) for c in report.comparisons if c.id in ("7", "13")]
     (True, [('7', 'differs'), ('13', 'typo')])
     """
+    done = progress or (lambda _label: None)
     comparisons = []
     for eq in paper.PRINTED:
         d = derivations()[eq.id]
@@ -743,4 +752,9 @@ def verify() -> VerificationReport:
         comparisons.append(
             Comparison(**{**comp.__dict__, "note": note})  # type: ignore[arg-type]
         )
-    return VerificationReport(comparisons, _consistency_checks(), _findings())
+        done(f"Eq. ({eq.id})")
+    checks = _consistency_checks()
+    done("consistency checks")
+    findings = _findings()
+    done("findings")
+    return VerificationReport(comparisons, checks, findings)

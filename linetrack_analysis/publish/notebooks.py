@@ -75,6 +75,13 @@ def notebook_paths(folder: Path = NOTEBOOK_DIR) -> list[Path]:
 
 def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
     nb = copy.deepcopy(nb)
+    number = 0
+    for cell in nb.cells:  # captions of plots.show, numbered through the document
+        for out in cell.get("outputs", []):
+            md = out.get("data", {}).get("text/markdown", "")
+            if md.startswith("*Figure: "):
+                number += 1
+                out["data"]["text/markdown"] = md.replace("*Figure: ", f"*Figure {number}: ", 1)
     for cell in nb.cells:
         cell.metadata.pop("execution", None)
         if cell.cell_type == "code":
@@ -200,7 +207,14 @@ def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
     from nbconvert.exporters.pdf import LatexFailed
     from nbconvert.utils.pandoc import PandocMissing
 
+    nb = copy.deepcopy(nb)
+    for (
+        cell
+    ) in nb.cells:  # LaTeX numbers the sections: a heading's own "5." would be a second number
+        if cell.cell_type == "markdown":
+            cell.source = re.sub(r"^(#+) \d+\.\s+", r"\1 ", cell.source, flags=re.MULTILINE)
     exporter = PDFExporter()
+    exporter.exclude_input = True  # the notebooks keep the code; the PDF is for reading
     exporter.exclude_input_prompt = True
     exporter.exclude_output_prompt = True
     try:
@@ -213,6 +227,18 @@ def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
             f"cannot build {path.name} ({exc}); install: apt-get install {pkgs}"
         ) from None
     path.write_bytes(body)
+
+
+def _id_ranges(ids: list[str]) -> str:
+    """``["1", "2", "3", "5"]`` -> ``"(1)-(3), (5)"``."""
+    nums = sorted(int(i) for i in ids)
+    runs: list[list[int]] = []
+    for n in nums:
+        if runs and n == runs[-1][-1] + 1:
+            runs[-1].append(n)
+        else:
+            runs.append([n])
+    return ", ".join(f"({r[0]})" if len(r) == 1 else f"({r[0]})-({r[-1]})" for r in runs)
 
 
 def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
@@ -234,52 +260,105 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
 
     facts = jsonable(facts)  # records or their JSON: the summary reads the published JSON
     ver, lin, sw = facts["verification"], facts["linearization"], facts["sweep"]
+
+    def cell(text: str) -> str:  # a table cell: a bar would split it; comparisons as math
+        text = str(text)
+        for plain, tex in ((" != ", " $\\neq$ "), (" >= ", " $\\geq$ "), (" <= ", " $\\leq$ ")):
+            text = text.replace(plain, tex)
+        text = re.sub(r"(\w)\^(\w)", r"\1$^\2$", text)
+        return text.replace("|", "\\|")
+
     rows = ["| Eq. | verdict | note |", "|---|---|---|"]
-    for e in ver["equations"]:
-        rows.append(f"| ({e['id']}) | **{e['verdict']}** | {e['note'].replace('|', '/')} |")
     k = ver["findings"]["kurashiki"]
+    for e in ver["equations"]:
+        note = e["note"]
+        if e["id"] == "7" and e.get("agrees_when"):  # the condition as mathematics
+            note = note.replace(e["agrees_when"], "\0")
+            rows.append(
+                f"| ({e['id']}) | **{e['verdict']}** | "
+                f"{cell(note).replace(chr(0), '$' + k['eq7_agrees_latex'] + '$')} |"
+            )
+            continue
+        rows.append(f"| ({e['id']}) | **{e['verdict']}** | {cell(note)} |")
     eq7 = next(e for e in ver["equations"] if e["id"] == "7")
     ce = eq7["counterexample"]
     poles = ", ".join(
         f"{re_:.4g}" + (f"{im:+.4g}i" if im else "") for re_, im in lin["eigenvalues"]
     )
 
-    def gains(rec: dict[str, Any] | None) -> str:
+    agree = [e["id"] for e in ver["equations"] if e["verdict"] == "agrees"]
+    other = [r for r, e in zip(rows[2:], ver["equations"], strict=True) if e["verdict"] != "agrees"]
+
+    def best_row(label: str, rec: dict[str, Any] | None) -> str:
         if rec is None:
-            return "none meets the criterion"
-        ts = rec["settling_time"]
+            return f"| {label} | none meets the criterion | | | | | |"
+        worst = max(rec["per_pose"], key=lambda p: p["settling_time"] or float("inf"))
+        ts = worst["settling_time"]
         return (
-            f"K1 = {rec['K1']:.3g}, K2 = {rec['K2']:.3g}, K3 = {rec['K3']:.3g}, s = {rec['s']:.3g}: "
-            f"settling {'n/a' if ts is None else f'{ts:.2f} s'}, peak omega {rec['peak_omega']:.3g} rad/s, "
-            f"zeta {rec['zeta']:.3g}"
+            f"| {label} | {rec['K2_over_K1']:.4g} | {rec['K3_over_K1']:.4g} | {rec['s']:g} | "
+            f"{rec['zeta']:.3g} | {'n/a' if ts is None else f'{ts:.2f} s'} | "
+            f"{rec['peak_omega']:.3g} rad/s |"
         )
 
+    poses = "; ".join(f"({y:g} m, {th:g} rad)" for y, th in sw["initial_poses"])
     text = [
         "# Summary",
         "",
-        "Every equation of the paper, as printed, against the form derived with sympy from the camera geometry and the unicycle model:",
+        f"**The equations.** Re-derived with sympy from the camera geometry and the unicycle model, "
+        f"Eqs. {_id_ranges(agree)} agree with the paper as printed. The others:",
         "",
-        *rows,
+        *rows[:2],
+        *other,
         "",
         "**Kurashiki's Eq. (7).** It agrees with Eq. (5) only where "
-        f"`{k['eq7_agrees_when']}`. The correct sign factor is `{k['correct_sign_factor']}`. "
-        f"Counterexample, the paper's Fig. 2 case: c1 = {ce['c1']}, c3 = {ce['c3']}, f = h = 1. There "
-        f"Eq. (7) gives y = {ce['y_printed']:.4f}, but the robot is at y = {ce['y_derived']:.4f}.",
+        f"${k['eq7_agrees_latex']}$; the correct sign factor is ${k['correct_sign_factor_latex']}$. "
+        f"In the paper's Fig. 2 case ($c_1 = {ce['c1']}$, $c_3 = {ce['c3']}$, $f = h = 1$) "
+        f"Eq. (7) gives $y = {ce['y_printed']:.4f}$, but the robot is at "
+        f"$y = {ce['y_derived']:.4f}$.",
         "",
-        f"**Linearised poles at the paper's gains.** {poles} (omega_n = {lin['omega_n']:.4g} rad/s, "
-        f"zeta = {lin['zeta']:.4g}, {lin['damping']}).",
+        f"**Linearised poles at the paper's gains:** {poles} /s ($\\omega_n$ = {lin['omega_n']:.4g} "
+        f"rad/s, $\\zeta$ = {lin['zeta']:.4g}, {lin['damping']}).",
         "",
-        f"**Gain sweep** ({sw['closed_loops']} closed loops; criterion: {sw['criterion']}):",
+        f"**Best gains** (the law depends on the ratios only; {sw['closed_loops']} loops; "
+        f"{cell(sw['criterion'])}; settling from the slower of the poses {poses}):",
         "",
-        f"- best: {gains(sw['best'])}",
-        f"- best at the paper's speed: {gains(sw['best_at_scenario_speed'])}",
-        f"- paper: {gains(sw['paper'])}",
+        "| | K2/K1 | K3/K1 | s [m/s] | zeta | settling | peak omega |",
+        "|---|---|---|---|---|---|---|",
+        best_row("best", sw["best"]),
+        best_row("best at the paper's speed", sw["best_at_scenario_speed"]),
+        best_row("the paper's", sw["paper"]),
     ]
-    if facts.get("robustness"):
-        text += ["", "**Robustness of the claim** (chapter 7):", ""]
-        text += [f"- {row['effect']}: {row['margin']}" for row in facts["robustness"]]
+    robust = facts.get("robustness") or []
+    if robust:
+        first = sorted(robust, key=lambda row: row["effect"] != "sampling and delay")
+        text += ["", "**Robustness of the claim** (chapter 7), latency first:", ""]
+        text += ["| effect | margin found |", "|---|---|"]
+        text += [f"| {cell(row['effect'])} | {cell(row['margin'])} |" for row in first]
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
+    fig4 = facts.get("fig4")
+    if fig4 and Path(fig4).is_file():
+        import base64
+
+        figure = nbformat.v4.new_code_cell("")
+        figure.outputs = [
+            nbformat.v4.new_output(
+                "display_data",
+                data={
+                    "image/png": base64.b64encode(Path(fig4).read_bytes()).decode("ascii"),
+                    "text/plain": "Fig. 4 reproduced",
+                },
+            )
+        ]
+        nb.cells.append(figure)
+        nb.cells.append(
+            nbformat.v4.new_markdown_cell(
+                "*Fig. 4 of the paper reproduced: the image coefficients of the paper's Section V "
+                "run (CVODES), with the settling band.*"
+            )
+        )
+    nb.cells.append(nbformat.v4.new_raw_cell("\\clearpage\n\\tableofcontents\n\\clearpage"))
+    nb.cells[-1].metadata["raw_mimetype"] = "text/latex"
     return nb
 
 

@@ -59,7 +59,10 @@ def plot_coefficients(result: SimulationResult) -> Figure:
     ax.set(
         xlabel="t [s]",
         ylabel="line coefficients",
-        title=f"Image coefficients ({result.scenario.name})",
+        title=(
+            f"Image coefficients ({result.scenario.name}: K1 = {result.scenario.K1:g}, "
+            f"K2 = {result.scenario.K2:g}, K3 = {result.scenario.K3:g}, s = {result.scenario.s:g})"
+        ),
     )
     ax.legend()
     return fig
@@ -121,6 +124,40 @@ def plot_lyapunov_and_input(result: SimulationResult) -> Figure:
     ax2.axhline(0, color="0.4", lw=0.6)
     ax2.set(xlabel="t [s]", ylabel=r"$\omega$ [rad/s]")
     return fig
+
+
+def caption_of(fig: Figure) -> str:
+    """A figure's caption from its titles: the suptitle, else the panels' titles (no equation).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+
+    Returns
+    -------
+    str
+        The caption.
+    """
+    sup = fig._suptitle.get_text() if fig._suptitle is not None else ""
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    return "; ".join(t for t in [sup, *titles] if t) or "figure"
+
+
+def show(fig: Figure, caption: str | None = None) -> None:
+    """Display a figure with a caption line (numbered in the PDF) in a notebook (no equation).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    caption : str, optional
+        Default: :func:`caption_of`.
+    """
+    from IPython.display import Markdown, display
+
+    display(fig)
+    display(Markdown(f"*Figure: {caption or caption_of(fig)}.*"))
 
 
 def save_figure(fig: Figure, path: Path, dpi: int = 110) -> None:
@@ -190,15 +227,26 @@ def plot_sweep_heatmaps(result: SweepResult) -> Figure:
     k2_line = np.array(
         [float(crit.subs({K1: k1, K3: v, f: sc.f, h: sc.h, s: sv})) for v in k3_line]
     )
+    y0, th0 = (result.grid.poses or [tuple(reversed(sc.relative_pose))])[0]
     for ax, (title, z, cmap) in zip(axes, panels, strict=True):
-        mesh = ax.pcolormesh(k2s, k3s, z, shading="nearest", cmap=cmap)
+        # the loop depends on the ratios only (Eq. 14 is homogeneous of degree 0 in the gains)
+        ax.set_facecolor("0.85")  # cells left blank: undefined (not settled within the horizon)
+        mesh = ax.pcolormesh(k2s / k1, k3s / k1, z, shading="nearest", cmap=cmap)
         fig.colorbar(mesh, ax=ax)
-        ax.plot(k2_line, k3_line, "w--", lw=1.2, label="critical damping")
-        ax.plot(sc.K2, sc.K3, "r*", ms=12, label="paper's gains")
-        ax.set(xscale="log", yscale="log", xlabel="K2", title=title)
-    axes[0].set_ylabel("K3")
-    axes[0].legend(loc="lower right", fontsize=8)
-    fig.suptitle(f"Slice at K1 = {k1:g}, s = {sv:g} (first initial pose)")
+        ax.plot(k2_line / k1, k3_line / k1, "w--", lw=1.2, label="critical damping")
+        ax.plot(sc.K2 / sc.K1, sc.K3 / sc.K1, "r*", ms=12, label="paper's gains")
+        ax.set(xscale="log", yscale="log", xlabel="K2/K1", title=title)
+        ax.tick_params(labelsize=8)
+    axes[0].set_ylabel("K3/K1")
+    from matplotlib.patches import Patch
+
+    handles, _ = axes[0].get_legend_handles_labels()
+    handles.append(Patch(facecolor="0.85", label="not settled within the horizon"))
+    axes[0].legend(handles=handles, loc="lower right", fontsize=8)
+    fig.suptitle(
+        f"Gains as ratios (K1 = {k1:g} in the grid), s = {sv:g}, from (y, theta) = "
+        f"({y0:g} m, {th0:g} rad)"
+    )
     return fig
 
 

@@ -18,12 +18,14 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
+from ..numeric import metrics
+from ..numeric.bisection import Margin, refine_margin
 from ..numeric.scenario import Scenario
 from ..records import Record
 from ..symbolic import kinematics, lyapunov
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 from .config import RobustnessConfig, space
-from .continuous import LoopFigures, loop_figures, run_continuous
+from .continuous import LoopFigures, continuous_verdict, loop_figures, run_continuous
 
 __all__ = [
     "CalibrationRow",
@@ -108,15 +110,23 @@ class CalibrationStudy(Record):
     rows : tuple of CalibrationRow
         One per ``kappa`` of the config.
     kappa_converged : tuple of float or None
-        The smallest and largest ``kappa`` that converged; None if none did.
+        The smallest and largest ``kappa`` of the grid whose outcome is
+        ``converged`` (a longer look); None if none is.
     all_converged : bool
-        Every ``kappa`` converged.
+        Every ``kappa`` of the grid converged.
+    settles_from : Margin
+        The smallest ``kappa`` whose run settles within the scenario's
+        horizon, bisected (the grid's figure beside it).
+    settles_up_to : Margin
+        The largest such ``kappa``.
     """
 
     symbolic: dict[str, str]
     rows: tuple[CalibrationRow, ...]
     kappa_converged: tuple[float, float] | None
     all_converged: bool
+    settles_from: Margin
+    settles_up_to: Margin
 
     def plot(self):
         """Settling time, overshoot of ``y`` and linear damping against ``kappa`` (Eqs. 11, 14).
@@ -134,14 +144,15 @@ class CalibrationStudy(Record):
         settle = [np.nan if r.run.settling_time is None else r.run.settling_time for r in self.rows]
         a1.semilogx(k, settle, "o-")
         a1.set(
-            xlabel="kappa = (f^/h^)/(f/h)",
+            xlabel=r"$\kappa = (\hat f/\hat h)\,/\,(f/h)$",
             ylabel="settling time [s]",
-            title="Calibration error: settling (nan = not within horizon)",
+            title=f"Calibration error: settling time (gaps: not settled in "
+            f"{self.settles_from.horizon:g} s)",
         )
         a2.semilogx(k, [r.run.overshoot_y or 0.0 for r in self.rows], "o-", label="overshoot of y")
         a2.semilogx(k, [r.zeta for r in self.rows], "s--", label="linear zeta")
         a2.axhline(1, color="0.5", lw=0.6)
-        a2.set(xlabel="kappa", title="Overshoot and damping")
+        a2.set(xlabel=r"$\kappa$", title="Overshoot and damping")
         a2.legend()
         return fig
 
@@ -166,21 +177,48 @@ def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStud
     subs = {K1: sc.K1, K2: sc.K2, K3: sc.K3, f: sc.f, h: sc.h, s: sc.s}
     A_of_kappa = sp.lambdify(kappa, sym["A"].subs(subs), "numpy")
     zeta_of_kappa = sp.lambdify(kappa, sym["zeta"].subs(subs), "math")
+
+    def max_re(k: float) -> float:
+        return float(np.linalg.eigvals(np.array(A_of_kappa(k), dtype=float)).real.max())
+
+    def settles(k: float) -> bool:
+        run = run_continuous(sc, kappa=k)
+        return run.status == "ok" and (
+            metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
+        )
+
     rows = []
     for k in space(cfg.kappa, log=True):
-        eig = np.linalg.eigvals(np.array(A_of_kappa(float(k)), dtype=float))
+        k = float(k)
+        re = max_re(k)
+        run, verdict = continuous_verdict(sc, kappa=k, linear_stable=re < 0)
         rows.append(
             CalibrationRow(
-                kappa=float(k),
-                zeta=float(zeta_of_kappa(float(k))),
-                max_re_pole=float(eig.real.max()),
-                run=loop_figures(run_continuous(sc, kappa=float(k)), sc),
+                kappa=k,
+                zeta=float(zeta_of_kappa(k)),
+                max_re_pole=re,
+                run=loop_figures(run, sc, verdict),
             )
         )
     ok = [r.kappa for r in rows if r.converged]
+    grid = [r.kappa for r in rows]
+    settled = [r.run.settled_in_horizon for r in rows]
+    what = f"settles into the band within the {sc.horizon:g} s horizon"
     return CalibrationStudy(
         symbolic={k: sp.sstr(v) for k, v in sym.items()},
         rows=tuple(rows),
         kappa_converged=(min(ok), max(ok)) if ok else None,
         all_converged=len(ok) == len(rows),
+        settles_from=refine_margin(
+            settles, grid, log=True, criterion=what, horizon=sc.horizon, results=settled
+        ),
+        settles_up_to=refine_margin(
+            settles,
+            grid,
+            log=True,
+            criterion=what,
+            horizon=sc.horizon,
+            results=settled,
+            passes_above=False,
+        ),
     )

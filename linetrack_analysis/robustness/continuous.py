@@ -10,17 +10,18 @@ as a CasADi function (:func:`..numeric.casadi_model.perturbed_image_closed_loop`
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..defaults import get_default
-from ..numeric import casadi_model, closed_loop, metrics, simulation
+from ..numeric import casadi_model, closed_loop, metrics, outcome, simulation
+from ..numeric.outcome import Outcome, Verdict
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
 
-__all__ = ["ContinuousRun", "LoopFigures", "loop_figures", "run_continuous"]
+__all__ = ["ContinuousRun", "LoopFigures", "continuous_verdict", "loop_figures", "run_continuous"]
 
 
 @dataclass(frozen=True)
@@ -76,16 +77,62 @@ def run_continuous(
     return ContinuousRun(t=t[: traj.shape[1]], c=traj, status=status)
 
 
+def continuous_verdict(
+    sc: Scenario,
+    *,
+    kappa: float = 1.0,
+    omega_max: float | None = None,
+    linear_stable: bool | None = None,
+) -> tuple[ContinuousRun, Verdict]:
+    """The perturbed loop (Eqs. 11 + 14) over the horizon, and its outcome from a longer look.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop, its horizon and settling band.
+    kappa, omega_max : float
+        As in :func:`run_continuous`.
+    linear_stable : bool, optional
+        Whether its linearisation is stable (evidence for the outcome).
+
+    Returns
+    -------
+    tuple
+        ``(run over the horizon, verdict)`` (:func:`..numeric.outcome.look_longer`).
+    """
+    runs: dict[float, ContinuousRun] = {}
+
+    def run(T: float):
+        r = run_continuous(replace(sc, horizon=T), kappa=kappa, omega_max=omega_max)
+        runs[T] = r
+        return r.t, np.abs(r.c).max(axis=0), r.status
+
+    first = run(sc.horizon)
+    band = sc.settle_fraction * float(first[1][0])
+    verdict = outcome.look_longer(
+        lambda T: first if T == sc.horizon else run(T),
+        sc.horizon,
+        band,
+        linear_stable=linear_stable,
+    )
+    return runs[sc.horizon], verdict
+
+
 @dataclass(frozen=True)
 class LoopFigures(Record):
     """How a continuous run went (definitions in :mod:`..numeric.metrics`; Eqs. 4, 11, 14).
 
     Attributes
     ----------
-    converged : bool
-        ``ok`` and settled into the band within the record.
+    outcome : Outcome
+        What the loop did, from a longer look (:func:`continuous_verdict`).
+    growth_rate : float or None
+        The tail's growth rate in that look [1/s].
+    look_horizon : float
+        Its length [s].
     settling_time : float or None
-        Entry into the band for good; None if not settled.
+        Entry into the band for good within the scenario's horizon; None if
+        not settled by then.
     overshoot_y : float or None
         Overshoot of the lateral offset ``y``.
     final_norm : float
@@ -94,14 +141,26 @@ class LoopFigures(Record):
         How the record ended.
     """
 
-    converged: bool
+    outcome: Outcome
+    growth_rate: float | None
+    look_horizon: float
     settling_time: float | None
     overshoot_y: float | None
     final_norm: float
     status: Status = field(default=Status.OK, metadata=INTERNAL)
 
+    @property
+    def converged(self) -> bool:
+        """The outcome is ``converged``."""
+        return self.outcome == Outcome.CONVERGED
 
-def loop_figures(run: ContinuousRun, sc: Scenario) -> LoopFigures:
+    @property
+    def settled_in_horizon(self) -> bool:
+        """Settled into the band within the scenario's horizon."""
+        return self.settling_time is not None
+
+
+def loop_figures(run: ContinuousRun, sc: Scenario, verdict: Verdict) -> LoopFigures:
     """Settling, overshoot of ``y`` and the final size of a continuous run (Eqs. 4, 11, 14).
 
     Parameters
@@ -110,6 +169,8 @@ def loop_figures(run: ContinuousRun, sc: Scenario) -> LoopFigures:
         From :func:`run_continuous`.
     sc : Scenario
         ``f``, ``h`` and the settling band.
+    verdict : Verdict
+        Its outcome.
 
     Returns
     -------
@@ -120,7 +181,9 @@ def loop_figures(run: ContinuousRun, sc: Scenario) -> LoopFigures:
     ok = run.status == Status.OK
     settle = metrics.settling_time(run.t, run.c, sc.settle_fraction) if ok else None
     return LoopFigures(
-        converged=ok and settle is not None,
+        outcome=verdict.outcome,
+        growth_rate=verdict.growth_rate,
+        look_horizon=verdict.look_horizon,
         settling_time=settle,
         overshoot_y=metrics.overshoot(yv),
         final_norm=float(np.abs(run.c[:, -1]).max()),

@@ -19,7 +19,8 @@ from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
 from .config import RobustnessConfig
-from .sampled import SampledRun, reference_columns, simulate_sampled
+from .sampled import SampledRun, reference_columns
+from .sampling import SampledFigures, sampled_figures, sampled_verdict
 
 __all__ = ["ImageLoopStudy", "extract_line", "image_loop", "render_line_image"]
 
@@ -59,10 +60,24 @@ def render_line_image(
     W, H = resolution
     us = ((np.arange(W * k) + 0.5) / k - W / 2) * pixel_size
     vs = ((np.arange(H * k) + 0.5) / k - H / 2) * pixel_size
-    U, Vv = np.meshgrid(us, vs)
-    _, floor_y = closed_loop.back_project(U, Vv, (q[0], q[1], q[2]), sc.f, sc.h)
-    img = (np.abs(floor_y) <= width / 2).astype(float)
-    return img.reshape(H, k, W, k).mean(axis=(1, 3))
+    pose = (q[0], q[1], q[2])
+    # The back projection (Eqs. 1-5 inverted) of a downward camera is affine in (u, v):
+    # take its coefficients from three points, check them on a fourth, and sum the grid's axes.
+    _, y0 = closed_loop.back_project(0.0, 0.0, pose, sc.f, sc.h)
+    _, yu = closed_loop.back_project(1.0, 0.0, pose, sc.f, sc.h)
+    _, yv = closed_loop.back_project(0.0, 1.0, pose, sc.f, sc.h)
+    _, y1 = closed_loop.back_project(1.0, 1.0, pose, sc.f, sc.h)
+    if abs((yu - y0) + (yv - y0) + y0 - y1) <= 1e-9 * max(1.0, abs(y1)):
+        floor_y = (y0 + (yu - y0) * us)[None, :] + ((yv - y0) * vs)[:, None]
+    else:  # not affine: back-project every sub-sample
+        U, Vv = np.meshgrid(us, vs)
+        _, floor_y = closed_loop.back_project(U, Vv, pose, sc.f, sc.h)
+    lit = np.abs(floor_y) <= width / 2
+    count = np.zeros((H, W), dtype=np.int32)
+    for i in range(k):  # the k x k sub-samples of each pixel (strided sums beat a reduction)
+        for j in range(k):
+            count += lit[i::k, j::k]
+    return count / float(k * k)
 
 
 def extract_line(
@@ -121,7 +136,13 @@ class ImageLoopStudy(Record):
     Attributes
     ----------
     status : Status
-        How the image-based run ended.
+        How the image-based run over the horizon ended.
+    outcome : SampledFigures
+        The image-based loop's outcome (a longer look) and figures.
+    ideal_outcome : SampledFigures
+        The ideal camera's, at the same frame rate and latency.
+    latency_frames : int
+        The latency of both runs.
     frames : int
         Frames compared.
     max_abs_diff_c : float or None
@@ -135,6 +156,9 @@ class ImageLoopStudy(Record):
     """
 
     status: Status
+    outcome: SampledFigures
+    ideal_outcome: SampledFigures
+    latency_frames: int
     frames: int
     max_abs_diff_c: float | None
     final_abs_y_image: float | None
@@ -186,18 +210,31 @@ def image_loop(sc: Scenario, cfg: RobustnessConfig, frames: int | None = None) -
         The image-based run against the ideal sampled loop.
     """
     run_sc = sc if frames is None else replace(sc, horizon=frames / cfg.frame_rate)
-    counter = {"k": 0}
 
-    def measure(q: np.ndarray):
-        counter["k"] += 1
-        img = render_line_image(q, sc, cfg.resolution, cfg.pixel_size)
-        return extract_line(img, sc, cfg.pixel_size, cfg.seed + counter["k"])
+    def new_measure():
+        counter = {"k": 0}  # the frame's seed: the same frames in every record
 
-    img_run = simulate_sampled(run_sc, cfg.frame_rate, cfg.delay_frames, measure=measure)
-    ideal = simulate_sampled(run_sc, cfg.frame_rate, cfg.delay_frames)
+        def measure(q: np.ndarray):
+            counter["k"] += 1
+            img = render_line_image(q, sc, cfg.resolution, cfg.pixel_size)
+            return extract_line(img, sc, cfg.pixel_size, cfg.seed + counter["k"])
+
+        return measure
+
+    img_run, img_verdict = sampled_verdict(
+        run_sc,
+        cfg.frame_rate,
+        cfg.delay_frames,
+        measure_factory=new_measure,
+        max_look=get_default("robustness.image_max_look"),
+    )
+    ideal, ideal_verdict = sampled_verdict(run_sc, cfg.frame_rate, cfg.delay_frames)
     n = min(img_run.frames, ideal.frames)
     return ImageLoopStudy(
         status=img_run.status,
+        outcome=sampled_figures(img_run, run_sc, img_verdict),
+        ideal_outcome=sampled_figures(ideal, run_sc, ideal_verdict),
+        latency_frames=cfg.delay_frames,
         frames=int(n),
         max_abs_diff_c=float(np.abs(img_run.c[:n] - ideal.c[:n]).max()) if n else None,
         final_abs_y_image=float(abs(img_run.q[n - 1, 1])) if n else None,

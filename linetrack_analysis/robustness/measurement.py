@@ -3,8 +3,9 @@
 Three views of the same noise: the first-order propagation through the
 Jacobian of Eq. (6) at the line's equilibrium, a Monte Carlo spread of
 ``(c1, c3)`` there, and the steady spread of ``y`` and ``theta`` in the sampled
-closed loop (with the camera's latency), whose record also says whether the
-line stayed in view.
+closed loop *without latency* (the noise's own effect). The noisy loop with
+the camera's latency is run too, for its outcome: latency is a margin of its
+own (the sampling study), and past it the spread is a limit cycle, not noise.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from ..records import Record
 from ..symbolic import geometry
 from ..symbolic.symbols import u1, u2, v1, v2
 from .config import RobustnessConfig
-from .sampled import Camera, measure_pose, reference_columns, simulate_sampled
+from .sampled import Camera, measure_pose, reference_columns
+from .sampling import SampledFigures, sampled_figures, sampled_verdict
 
 __all__ = ["MeasurementStudy", "measurement_analysis"]
 
@@ -39,12 +41,18 @@ class MeasurementStudy(Record):
     monte_carlo_std_c1_c3 : tuple of float
         The same, from ``monte_carlo_draws`` noisy measurements.
     closed_loop_status : Status
-        How the sampled closed loop ended.
+        How the noisy sampled loop without latency ended.
     line_in_view : bool
         The line stayed in the image for the whole run.
     steady_std_y_m, steady_std_theta_rad : float or None
-        Spread of ``y`` and ``theta`` over the second half of the run; None if
-        the line was lost.
+        Spread of ``y`` and ``theta`` over the second half of that run (no
+        latency); None if the line was lost.
+    no_latency : SampledFigures
+        That run's outcome and figures.
+    with_latency : SampledFigures
+        The noisy loop with ``latency_frames`` of latency: outcome and figures.
+    latency_frames : int
+        The config's latency.
     field_of_view_half_m : tuple of float
         Half the floor area the image covers, along and across the heading [m].
     undefined : dict
@@ -58,6 +66,9 @@ class MeasurementStudy(Record):
     line_in_view: bool
     steady_std_y_m: float | None
     steady_std_theta_rad: float | None
+    no_latency: SampledFigures
+    with_latency: SampledFigures
+    latency_frames: int
     field_of_view_half_m: tuple[float, float]
     undefined: dict[str, str]
 
@@ -92,7 +103,8 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
         [measure_pose(on_line, sc, noisy, rng) for _ in range(cfg.monte_carlo_draws)]
     )
     camera = Camera(noise_px=cfg.noise_px, pixel_size=cfg.pixel_size, resolution=cfg.resolution)
-    run = simulate_sampled(sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed)
+    run, verdict = sampled_verdict(sc, cfg.frame_rate, 0, camera=camera, seed=cfg.seed)
+    late = sampled_verdict(sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed)
     half_t = run.t >= sc.horizon / 2
     in_view = run.status == Status.OK
     why = ""
@@ -111,6 +123,9 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
         line_in_view=in_view,
         steady_std_y_m=float(run.q[half_t, 1].std()) if steady else None,
         steady_std_theta_rad=float(run.q[half_t, 2].std()) if steady else None,
+        no_latency=sampled_figures(run, sc, verdict),
+        with_latency=sampled_figures(late[0], sc, late[1]),
+        latency_frames=cfg.delay_frames,
         field_of_view_half_m=(abs(float(along)), abs(float(across))),
         undefined={"steady_std_y_m": why, "steady_std_theta_rad": why} if why else {},
     )

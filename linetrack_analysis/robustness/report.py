@@ -18,7 +18,7 @@ from .mounting import MountingStudy, mounting_analysis
 from .sampling import SamplingStudy, sampling_analysis
 from .saturation import SaturationStudy, saturation_analysis
 
-__all__ = ["STUDIES", "MarginRow", "RobustnessReport", "margin_table", "run_all"]
+__all__ = ["STUDIES", "MarginRow", "RobustnessReport", "margin_table", "run_all", "verdicts"]
 
 #: The studies, in the order :func:`run_all` runs them.
 STUDIES = ("calibration", "mounting", "measurement", "sampling", "saturation", "image loop")
@@ -115,50 +115,136 @@ def margin_table(
     stable_off = [r.error for r in mount.offset if r.stable]
     kc = cal.kappa_converged
     m = samp.margins
+    late = samp.nonlinear_one_frame_more if m.max_stable_delay_frames == 0 else None
+    period_ms = 1000.0 / cfg.frame_rate
     return (
         MarginRow(
-            "calibration kappa = (f^/h^)/(f/h)",
-            f"converged for kappa in {f'[{kc[0]:.3g}, {kc[1]:.3g}]' if kc else 'none'} "
-            f"(all of {cfg.kappa[0]:g}..{cfg.kappa[1]:g}: "
-            f"{cal.all_converged}); Lyapunov proof needs kappa = 1",
+            "calibration ratio kappa (estimated f/h over the true f/h)",
+            f"settles within {_g(cal.settles_from.horizon)} s for kappa in "
+            f"[{_g(cal.settles_from.value)}, {_g(cal.settles_up_to.value)}] (bisected; grid "
+            f"{_g(cal.settles_from.grid_value)}..{_g(cal.settles_up_to.grid_value)}); outcome "
+            f"converged for kappa in {f'[{kc[0]:.3g}, {kc[1]:.3g}]' if kc else 'none'} of "
+            f"{cfg.kappa[0]:g}..{cfg.kappa[1]:g}; the Lyapunov proof needs kappa = 1",
         ),
         MarginRow(
             "camera yaw error",
             f"bias {100 * mount.yaw_bias_per_degree_m:.3g} cm per degree in y; stable over the range: "
-            f"{all(r.stable for r in mount.yaw)}",
+            f"{_yes(all(r.stable for r in mount.yaw))}",
         ),
         MarginRow(
             "camera tilt error",
             f"y bias {_g(mount.tilt[-1].y_star)} m at {cfg.tilt_deg[1]:g} deg; stable: "
-            f"{all(r.stable for r in mount.tilt)}",
+            f"{_yes(all(r.stable for r in mount.tilt))}",
         ),
         MarginRow(
             "camera offset ahead of axle",
-            f"no bias; stable for d in [{min(stable_off) if stable_off else None}, "
-            f"{max(stable_off) if stable_off else None}] m",
+            f"no bias; stable for d in [{_g(min(stable_off) if stable_off else None)}, "
+            f"{_g(max(stable_off) if stable_off else None)}] m",
         ),
         MarginRow(
             "pixel noise and quantisation",
-            f"steady std of y {_g(meas.steady_std_y_m)} m, theta {_g(meas.steady_std_theta_rad)} rad at "
-            f"{cfg.noise_px:g} px",
+            f"no latency: {meas.no_latency.outcome}, steady std of y {_g(meas.steady_std_y_m)} m, "
+            f"theta {_g(meas.steady_std_theta_rad)} rad at {cfg.noise_px:g} px; with "
+            f"{_frames(meas.latency_frames)} of latency: {meas.with_latency.outcome}",
         ),
         MarginRow(
             "sampling and delay",
-            f"largest stable delay {_g(m.max_stable_delay_frames, 'd')} frames "
-            f"({_g(m.max_stable_delay_s)} s) at {cfg.frame_rate:g} fps; lowest stable frame rate "
-            f"{_g(m.min_stable_frame_rate)} fps",
+            f"delay margin {_g(None if m.delay_margin_s is None else 1000 * m.delay_margin_s)} ms "
+            f"(bisected; {_g(m.max_stable_delay_frames, 'd')} whole frames of {period_ms:.3g} ms) at "
+            f"{cfg.frame_rate:g} fps"
+            + (
+                f"; one frame of latency: {late.outcome} (growth rate {_g(late.growth_rate)} /s "
+                f"over {late.look_horizon:g} s)"
+                if late is not None
+                else ""
+            )
+            + f"; lowest stable frame rate {_g(m.min_stable_frame_rate)} fps (bisected)",
         ),
         MarginRow(
-            "saturation |omega| <= omega_max",
-            f"converges down to omega_max = {_g(sat.min_converging_omega_max)} rad/s (unsaturated peak "
-            f"{sat.unsaturated_peak_omega:.3g})",
+            "saturation of omega at omega_max",
+            f"converges for omega_max >= {_g(sat.converges_from.value)} rad/s (bisected; grid "
+            f"{_g(sat.converges_from.grid_value)}; records up to {_g(sat.converges_from.horizon)} s); "
+            f"settles within {_g(sat.settles_from.horizon)} s for omega_max >= "
+            f"{_g(sat.settles_from.value)} (grid {_g(sat.settles_from.grid_value)}); unsaturated "
+            f"peak {sat.unsaturated_peak_omega:.3g} rad/s",
         ),
         MarginRow(
             "loop closed on rendered images",
-            f"{img.status}; max |c - c_ideal| = {_g(img.max_abs_diff_c)}; final |y| "
-            f"{_g(img.final_abs_y_image)} m vs ideal {_g(img.final_abs_y_ideal)} m",
+            f"{_frames(img.latency_frames)} of latency: {img.outcome.outcome} over "
+            f"{img.outcome.look_horizon:g} s (ideal camera: {img.ideal_outcome.outcome} over "
+            f"{img.ideal_outcome.look_horizon:g} s); max deviation of c from the ideal "
+            f"{_g(img.max_abs_diff_c)} in {img.frames} frames",
         ),
     )
+
+
+def verdicts(rep: RobustnessReport) -> list[str]:
+    """The verdict on the paper's robustness claim, one sentence per effect, from the results (no equation).
+
+    Latency first: it is the practical headline.
+
+    Parameters
+    ----------
+    rep : RobustnessReport
+        From :func:`run_all`.
+
+    Returns
+    -------
+    list of str
+        Markdown bullets; every number comes from ``rep``.
+    """
+    cfg, samp, meas, img = rep.config, rep.sampling, rep.measurement, rep.image_loop
+    m = samp.margins
+    cal, mount, sat = rep.calibration, rep.mounting, rep.saturation
+    late = samp.nonlinear_one_frame_more
+    frames = m.max_stable_delay_frames
+    delay = (
+        "the loop is unstable at this frame rate even without latency"
+        if m.delay_margin_s is None
+        else f"the sampled loop tolerates {1000 * m.delay_margin_s:.3g} ms of latency "
+        f"({frames} whole frames of {1000 / cfg.frame_rate:.3g} ms)"
+    )
+    out = [
+        f"**Latency** (at {cfg.frame_rate:g} fps): {delay}. With {_frames((frames or 0) + 1)} the "
+        f"equilibrium is unstable and the run is *{late.outcome}*"
+        + (
+            " (a sustained oscillation: its envelope neither grows nor decays)"
+            if late.outcome == "bounded"
+            else ""
+        )
+        + f", read from records up to {late.look_horizon:g} s: the "
+        f"{rep.calibration.settles_from.horizon:g} s horizon ends before the growth shows. The "
+        f"claim fails for a camera this slow at these gains; the lowest stable frame rate without "
+        f"latency is {_g(m.min_stable_frame_rate)} fps.",
+        f"**Measurement**: {cfg.noise_px:g} px of noise alone (no latency) leaves a steady spread of "
+        f"{_g(None if meas.steady_std_y_m is None else 1000 * meas.steady_std_y_m)} mm in y and "
+        f"{_g(None if meas.steady_std_theta_rad is None else 1000 * meas.steady_std_theta_rad)} mrad "
+        f"in theta (outcome {meas.no_latency.outcome}); with {_frames(meas.latency_frames)} of latency "
+        f"the noisy loop is {meas.with_latency.outcome}: latency, not noise, is the limit.",
+        f"**Rendered images**: with {_frames(img.latency_frames)} of latency the loop on rendered "
+        f"pixels is {img.outcome.outcome} (records up to {img.outcome.look_horizon:g} s), as the "
+        f"ideal camera is ({img.ideal_outcome.outcome}); it follows the ideal loop to "
+        f"{_g(img.max_abs_diff_c)} in c over {img.frames} frames.",
+        f"**Calibration**: locally stable for every kappa > 0, but the Lyapunov proof covers only "
+        f"kappa = 1; the run settles within {cal.settles_from.horizon:g} s for kappa from "
+        f"{_g(cal.settles_from.value)} (bisected; the grid says {_g(cal.settles_from.grid_value)}).",
+        f"**Mounting**: offset and tilt leave no bias; a yaw error leaves "
+        f"{100 * abs(mount.yaw_bias_per_degree_m):.3g} cm of lateral bias per degree, so the claim "
+        f"fails for yaw.",
+        f"**Saturation**: converges for omega_max down to {_g(sat.converges_from.value)} rad/s "
+        f"(bisected, records up to {_g(sat.converges_from.horizon)} s); settling within "
+        f"{_g(sat.settles_from.horizon)} s needs {_g(sat.settles_from.value)} rad/s, against an "
+        f"unsaturated peak of {sat.unsaturated_peak_omega:.3g} rad/s.",
+    ]
+    return [f"- {line}" for line in out]
+
+
+def _frames(n: int) -> str:
+    return f"{n} frame" if n == 1 else f"{n} frames"
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
 
 
 def run_all(

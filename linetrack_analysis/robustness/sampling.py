@@ -11,26 +11,32 @@ just outside each margin.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..defaults import get_default
-from ..numeric import linearization, metrics
+from ..numeric import linearization, metrics, outcome
+from ..numeric.bisection import bisect_boundary
+from ..numeric.outcome import Outcome, Verdict
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import Record
 from .config import RobustnessConfig
-from .sampled import SampledRun, simulate_sampled
+from .sampled import Camera, SampledRun, simulate_sampled
 
 __all__ = [
     "DelayMargins",
     "SampledFigures",
     "SamplingStudy",
+    "delayed_loop_matrix",
     "discrete_loop",
     "max_stable_delay",
+    "max_stable_delay_seconds",
     "min_stable_frame_rate",
     "sampled_figures",
+    "sampled_verdict",
     "sampling_analysis",
     "stable_sampled",
 ]
@@ -69,6 +75,93 @@ def discrete_loop(sc: Scenario, period: float, delay: int):
             M[i, i + 1] = 1.0
         M[n - 1, :2] = K[0]
     return ct.ss(M, np.zeros((n, 1)), np.eye(n), np.zeros((n, 1)), period)
+
+
+def delayed_loop_matrix(sc: Scenario, period: float, delay_s: float) -> np.ndarray:
+    r"""The linearised Eqs. (11) + (14) sampled at ``period`` with a latency of ``delay_s`` seconds.
+
+    The input computed from frame ``k`` acts from ``kT + tau`` on. With
+    :math:`\tau = (d + \delta) T`, :math:`0 \le \delta < 1`, each frame
+    sees the input of frame ``k - d - 1`` for :math:`\delta T`, then that of
+    frame ``k - d``:
+    :math:`x_{k+1} = \Phi x_k + \Gamma_{old}\,\omega_{k-d-1} + \Gamma_{new}\,\omega_{k-d}`
+    (exact for the zero-order hold; whole frames give :func:`discrete_loop`).
+
+    Parameters
+    ----------
+    sc : Scenario
+        Gains, ``f``, ``h``, ``s``.
+    period : float
+        The frame period [s].
+    delay_s : float
+        The latency [s], ``>= 0``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The autonomous loop's matrix on ``(c1, c3, omega_{k-1}, ..., omega_{k-d-1})``.
+    """
+    from scipy.linalg import expm
+
+    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
+
+    def hold(t: float) -> tuple[np.ndarray, np.ndarray]:
+        aug = np.zeros((3, 3))
+        aug[:2, :2], aug[:2, 2:] = A0 * t, B * t
+        e = expm(aug)
+        return e[:2, :2], e[:2, 2:]
+
+    d = math.floor(delay_s / period + 1e-12)
+    frac = min(max(delay_s / period - d, 0.0), 1.0)
+    phi, _ = hold(period)
+    phi_new, gamma_new = hold((1 - frac) * period)
+    _, gamma_first = hold(frac * period)
+    gamma_old = phi_new @ gamma_first
+    n = 2 + d + 1
+    M = np.zeros((n, n))
+    M[:2, :2] = phi
+    if d == 0:
+        M[:2, :2] += gamma_new @ K
+    else:
+        M[:2, 2 + d - 1 : 2 + d] += gamma_new  # omega_{k-d}
+    M[:2, 2 + d : 2 + d + 1] += gamma_old  # omega_{k-d-1}
+    M[2, :2] = K[0]  # omega_k joins the buffer
+    for i in range(3, n):
+        M[i, i - 1] = 1.0
+    return M
+
+
+def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
+    """The largest stable latency in seconds of the sampled, linearised Eqs. (11) + (14), bisected.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    frame_rate : float
+        Frames per second.
+
+    Returns
+    -------
+    float or None
+        The latency at which the loop loses stability, bisected to
+        ``margins.rtol`` between the largest stable whole-frame latency and
+        one frame more (:func:`delayed_loop_matrix`); None when the loop is
+        unstable even without delay.
+    """
+    period = 1.0 / frame_rate
+    frames = max_stable_delay(sc, frame_rate)
+    if frames is None:
+        return None
+
+    def stable(tau: float) -> bool:
+        return bool(np.max(np.abs(np.linalg.eigvals(delayed_loop_matrix(sc, period, tau)))) < 1)
+
+    lo, hi = frames * period, (frames + 1) * period
+    if stable(hi):  # stable at the search limit of max_stable_delay
+        return hi
+    _, ok = bisect_boundary(stable, hi, max(lo, 1e-9 * period), log=False)
+    return ok
 
 
 def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
@@ -150,41 +243,131 @@ class SampledFigures(Record):
 
     Attributes
     ----------
-    converged : bool
-        ``ok`` and settled into the band within the record.
+    outcome : Outcome
+        What the loop did, read from a longer look (:func:`sampled_verdict`).
+    growth_rate : float or None
+        The tail's growth rate in that look [1/s].
+    look_horizon : float
+        Length of the look [s].
     settling_time : float or None
-        Entry into the band for good; None if not settled.
+        Entry into the band for good within the scenario's horizon; None if
+        not settled by then.
     final_abs_y : float or None
-        ``|y|`` at the last frame; None if the run did not reach its end.
+        ``|y|`` at the last frame of the horizon; None if the run did not reach it.
     status : Status
-        How the run ended.
+        How the run over the horizon ended.
     """
 
-    converged: bool
+    outcome: Outcome
+    growth_rate: float | None
+    look_horizon: float
     settling_time: float | None
     final_abs_y: float | None
     status: Status
 
+    @property
+    def converged(self) -> bool:
+        """The outcome is ``converged``."""
+        return self.outcome == Outcome.CONVERGED
 
-def sampled_figures(run: SampledRun, sc: Scenario) -> SampledFigures:
-    """Settling and the final offset of a sampled run (Eqs. 6, 10, 14).
+
+def sampled_verdict(
+    sc: Scenario,
+    frame_rate: float,
+    delay_frames: int = 0,
+    *,
+    camera: Camera | None = None,
+    seed: int = 0,
+    measure_factory: Callable[[], Callable] | None = None,
+    max_look: float | None = None,
+) -> tuple[SampledRun, Verdict]:
+    """The sampled loop (Eqs. 6, 10, 14) over the scenario's horizon, and its outcome from a longer look.
+
+    The outcome is :func:`..numeric.outcome.look_longer` over records of
+    doubling length, with the linearised discrete loop's stability
+    (:func:`stable_sampled`) as evidence: a loop with an unstable
+    equilibrium is never called converged.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop, its horizon and settling band.
+    frame_rate : float
+        Frames per second.
+    delay_frames : int
+        Latency in frames.
+    camera : Camera, optional
+        Noise, quantisation and image size (default: ideal).
+    seed : int
+        Noise seed.
+    measure_factory : callable, optional
+        Called once per record for a fresh ``measure(q)`` (replacing the camera).
+    max_look : float, optional
+        The longest record in horizons (default ``outcome.max_look``).
+
+    Returns
+    -------
+    tuple
+        ``(run over the horizon, verdict)``.
+    """
+    runs: dict[float, SampledRun] = {}
+
+    def run(T: float):
+        measure = measure_factory() if measure_factory is not None else None
+        r = simulate_sampled(
+            replace(sc, horizon=T),
+            frame_rate,
+            delay_frames,
+            camera=camera,
+            seed=seed,
+            measure=measure,
+        )
+        runs[T] = r
+        amp = np.abs(r.c).max(axis=1) if r.frames else np.zeros(0)
+        return r.t, amp, r.status
+
+    first = run(sc.horizon)
+    band = sc.settle_fraction * (float(first[1][0]) if first[1].size else 0.0)
+    if not first[1].size:
+        return runs[sc.horizon], Verdict(Outcome.LOST_LINE, None, 0.0)
+    stable = stable_sampled(sc, 1.0 / frame_rate, delay_frames)
+    verdict = outcome.look_longer(
+        lambda T: first if T == sc.horizon else run(T),
+        sc.horizon,
+        band,
+        linear_stable=stable,
+        max_look=max_look,
+    )
+    return runs[sc.horizon], verdict
+
+
+def sampled_figures(run: SampledRun, sc: Scenario, verdict: Verdict) -> SampledFigures:
+    """Settling and the final offset of a sampled run (Eqs. 6, 10, 14), with its outcome.
 
     Parameters
     ----------
     run : SampledRun
-        From :func:`.sampled.simulate_sampled`.
+        From :func:`sampled_verdict` (or :func:`.sampled.simulate_sampled`).
     sc : Scenario
         The settling band.
+    verdict : Verdict
+        The run's outcome.
 
     Returns
     -------
     SampledFigures
         The figures.
     """
+    v = (verdict.outcome, verdict.growth_rate, verdict.look_horizon)
     if run.status != Status.OK or run.frames < 2:
-        return SampledFigures(False, None, None, run.status)
+        return SampledFigures(*v, None, None, run.status)
     settle = metrics.settling_time(run.t, run.c.T, sc.settle_fraction)
-    return SampledFigures(settle is not None, settle, float(abs(run.q[-1, 1])), Status.OK)
+    return SampledFigures(*v, settle, float(abs(run.q[-1, 1])), Status.OK)
+
+
+def _figures(sc: Scenario, frame_rate: float, delay: int) -> SampledFigures:
+    run, verdict = sampled_verdict(sc, frame_rate, delay)
+    return sampled_figures(run, sc, verdict)
 
 
 @dataclass(frozen=True)
@@ -198,7 +381,10 @@ class DelayMargins(Record):
     max_stable_delay_frames : int or None
         Largest stable latency [frames]; None if unstable without delay.
     max_stable_delay_s : float or None
-        The same in seconds at the config's frame rate.
+        The same in seconds at the config's frame rate (whole frames).
+    delay_margin_s : float or None
+        The largest stable latency in seconds, bisected on the latency
+        itself (:func:`max_stable_delay_seconds`); None if unstable without delay.
     min_stable_frame_rate : float or None
         Lowest stable frame rate without delay; None if none in the bracket.
     undefined : dict
@@ -208,6 +394,7 @@ class DelayMargins(Record):
     K2: float
     max_stable_delay_frames: int | None
     max_stable_delay_s: float | None
+    delay_margin_s: float | None
     min_stable_frame_rate: float | None
     undefined: dict[str, str]
 
@@ -259,15 +446,27 @@ class SamplingStudy(Record):
         a1, a2 = fig.subplots(1, 2)
         k2 = [r.K2 for r in self.by_K2]
         delays = [
-            np.nan if r.max_stable_delay_frames is None else r.max_stable_delay_frames
-            for r in self.by_K2
+            np.nan if r.delay_margin_s is None else 1000 * r.delay_margin_s for r in self.by_K2
         ]
-        a1.semilogx(k2, delays, "o-")
+        a1.semilogx(k2, delays, "o-", label="delay margin (bisected)")
+        for n in range(
+            1,
+            1 + int(np.nanmax(delays) * self.frame_rate / 1000) if any(np.isfinite(delays)) else 1,
+        ):
+            a1.axhline(1000 * n / self.frame_rate, color="0.6", lw=0.6, ls=":")
+        a1.axvline(
+            self.margins.K2,
+            color="C3",
+            lw=0.8,
+            ls="--",
+            label=f"scenario's K2 = {self.margins.K2:g}",
+        )
         a1.set(
             xlabel="K2",
-            ylabel="frames (gaps: unstable even without delay)",
-            title=f"Largest stable delay at {self.frame_rate:g} fps",
+            ylabel="latency [ms] (dotted: whole frames)",
+            title=f"Delay margin at {self.frame_rate:g} fps (no point: unstable without latency)",
         )
+        a1.legend(fontsize=8)
         rates = [
             np.nan if r.min_stable_frame_rate is None else r.min_stable_frame_rate
             for r in self.by_K2
@@ -283,7 +482,11 @@ def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
     why = {}
     if dmax is None:
         reason = f"the sampled loop is unstable at {frame_rate:g} fps even without delay"
-        why |= {"max_stable_delay_frames": reason, "max_stable_delay_s": reason}
+        why |= {
+            "max_stable_delay_frames": reason,
+            "max_stable_delay_s": reason,
+            "delay_margin_s": reason,
+        }
     if rate is None:
         top = get_default("robustness.frame_rate_bracket")[1]
         why["min_stable_frame_rate"] = f"unstable at every frame rate up to {top:g} fps"
@@ -291,6 +494,7 @@ def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
         K2=sc.K2,
         max_stable_delay_frames=dmax,
         max_stable_delay_s=None if dmax is None else dmax / frame_rate,
+        delay_margin_s=max_stable_delay_seconds(sc, frame_rate),
         min_stable_frame_rate=rate,
         undefined=why,
     )
@@ -317,14 +521,14 @@ def sampling_analysis(sc: Scenario, cfg: RobustnessConfig) -> SamplingStudy:
     by_k2 = tuple(_margins(replace(sc, K2=k2), fps) for k2 in sorted({*cfg.delay_K2, sc.K2}))
     own = next(m for m in by_k2 if m.K2 == sc.K2)
     dmax = own.max_stable_delay_frames
-    inside = sampled_figures(simulate_sampled(sc, fps, dmax or 0), sc)
-    outside = sampled_figures(simulate_sampled(sc, fps, (-1 if dmax is None else dmax) + 1), sc)
+    inside = _figures(sc, fps, dmax or 0)
+    outside = _figures(sc, fps, (-1 if dmax is None else dmax) + 1)
     factor = get_default("robustness.frame_rate_factor")
     fr = own.min_stable_frame_rate
     faster = slower = None
     if fr is not None:
-        faster = sampled_figures(simulate_sampled(sc, fr * factor, 0), sc)
-        slower = sampled_figures(simulate_sampled(sc, fr / factor, 0), sc)
+        faster = _figures(sc, fr * factor, 0)
+        slower = _figures(sc, fr / factor, 0)
     return SamplingStudy(
         frame_rate=fps,
         margins=own,

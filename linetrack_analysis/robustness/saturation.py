@@ -11,11 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..numeric import simulation
+from ..defaults import get_default
+from ..numeric import metrics, simulation
+from ..numeric.bisection import Margin, refine_margin
 from ..numeric.scenario import Scenario
 from ..records import Record
 from .config import RobustnessConfig, space
-from .continuous import LoopFigures, loop_figures, run_continuous
+from .continuous import LoopFigures, continuous_verdict, loop_figures, run_continuous
 
 __all__ = ["SaturationRow", "SaturationStudy", "saturation_analysis"]
 
@@ -45,13 +47,20 @@ class SaturationStudy(Record):
     rows : tuple of SaturationRow
         One per limit of the config.
     min_converging_omega_max : float or None
-        The smallest limit whose run converged within the horizon; None if none did.
+        The smallest limit of the grid whose outcome is ``converged`` (a
+        longer look, up to ``outcome.max_look`` horizons); None if none is.
+    converges_from : Margin
+        The smallest limit whose outcome is ``converged``, bisected.
+    settles_from : Margin
+        The smallest limit whose run settles within the scenario's horizon, bisected.
     unsaturated_peak_omega : float
         Peak ``|omega|`` of the unsaturated world-model run [rad/s].
     """
 
     rows: tuple[SaturationRow, ...]
     min_converging_omega_max: float | None
+    converges_from: Margin
+    settles_from: Margin
     unsaturated_peak_omega: float
 
     def plot(self):
@@ -74,7 +83,8 @@ class SaturationStudy(Record):
         ax.set(
             xlabel="omega_max [rad/s]",
             ylabel="settling time [s]",
-            title="Saturation of omega (nan = not converged)",
+            title=f"Saturation of omega: settling time (gaps: not settled in "
+            f"{self.settles_from.horizon:g} s)",
         )
         return fig
 
@@ -95,13 +105,41 @@ def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
         Per limit, convergence, settling and overshoot of ``y``; the smallest
         limit that converges; the unsaturated peak |omega|.
     """
-    rows = tuple(
-        SaturationRow(float(w), loop_figures(run_continuous(sc, omega_max=float(w)), sc))
-        for w in space(cfg.omega_max, log=True)
-    )
+    rows = []
+    for w in space(cfg.omega_max, log=True):
+        run, verdict = continuous_verdict(sc, omega_max=float(w))
+        rows.append(SaturationRow(float(w), loop_figures(run, sc, verdict)))
     ok = [r.omega_max for r in rows if r.run.converged]
+    grid = [r.omega_max for r in rows]
+
+    def converges(w: float) -> bool:
+        return continuous_verdict(sc, omega_max=w)[1].outcome == "converged"
+
+    def settles(w: float) -> bool:
+        run = run_continuous(sc, omega_max=w)
+        return run.status == "ok" and (
+            metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
+        )
+
+    look = get_default("outcome.max_look") * sc.horizon
     return SaturationStudy(
-        rows=rows,
+        rows=tuple(rows),
         min_converging_omega_max=min(ok) if ok else None,
+        converges_from=refine_margin(
+            converges,
+            grid,
+            log=True,
+            criterion=f"outcome converged (records up to {look:g} s)",
+            horizon=look,
+            results=[r.run.converged for r in rows],
+        ),
+        settles_from=refine_margin(
+            settles,
+            grid,
+            log=True,
+            criterion=f"settles into the band within the {sc.horizon:g} s horizon",
+            horizon=sc.horizon,
+            results=[r.run.settled_in_horizon for r in rows],
+        ),
         unsaturated_peak_omega=float(np.abs(simulation.simulate(sc).omega).max()),
     )

@@ -43,6 +43,7 @@ __all__ = [
     "closed_loop_lyapunov_derivative",
     "control_denominator",
     "control_law",
+    "gain_homogeneity",
     "heading_bound",
     "invariant_set_on_c1_zero",
     "lateral_bound",
@@ -158,6 +159,42 @@ def control_law() -> sp.Expr:
     """
     (sol,) = sp.solve(sp.Eq(lyapunov_derivative(), -K2 * c1**2), omega)
     return sp.factor(sol)
+
+
+def gain_homogeneity() -> dict[str, sp.Expr]:
+    r"""Eq. (14) is homogeneous of degree 0 in :math:`(K_1, K_2, K_3)`: only the ratios matter.
+
+    Scaling every gain by :math:`\lambda > 0` leaves the law unchanged
+    (``scaled - law`` simplifies to 0), so Euler's identity
+    :math:`\sum_i K_i\,\partial\omega/\partial K_i = 0` holds, and the law is a
+    function of :math:`r_2 = K_2/K_1` and :math:`r_3 = K_3/K_1` alone: the closed
+    loop (11) + (14), its poles and every simulated figure depend on the
+    ratios and ``s`` only.
+
+    Returns
+    -------
+    dict
+        ``scaled_minus_law`` (0), ``euler`` (0), ``in_ratios`` (the law with
+        ``K1 = 1, K2 = r2, K3 = r3``) and ``ratios_minus_law`` (0).
+
+    Examples
+    --------
+    >>> proof = gain_homogeneity()
+    >>> proof["scaled_minus_law"], proof["euler"], proof["ratios_minus_law"]
+    (0, 0, 0)
+    """
+    lam = sp.Symbol("lambda", positive=True)
+    r2, r3 = sp.symbols("r2 r3", positive=True)
+    law = control_law()
+    scaled = law.subs({K1: lam * K1, K2: lam * K2, K3: lam * K3}, simultaneous=True)
+    euler = sum(k * sp.diff(law, k) for k in (K1, K2, K3))
+    in_ratios = law.subs({K1: 1, K2: r2, K3: r3})
+    return {
+        "scaled_minus_law": sp.simplify(scaled - law),
+        "euler": sp.simplify(euler),
+        "in_ratios": in_ratios,
+        "ratios_minus_law": sp.simplify(in_ratios.subs({r2: K2 / K1, r3: K3 / K1}) - law),
+    }
 
 
 @cache

@@ -23,6 +23,7 @@ __all__ = [
     "K1",
     "K2",
     "K3",
+    "LATEX_NAMES",
     "NAMESPACE",
     "V",
     "a1",
@@ -45,6 +46,7 @@ __all__ = [
     "lam",
     "lam1",
     "lam2",
+    "latex",
     "omega",
     "omega_max",
     "s",
@@ -93,6 +95,42 @@ NAMESPACE: dict[str, sp.Symbol] = {
         kappa, omega_max, dt,
     )
 }  # fmt: skip
+
+
+#: How the symbols whose names are ASCII spellings are typeset.
+LATEX_NAMES: dict[sp.Symbol, str] = {
+    lam: r"\lambda",
+    lam1: r"\lambda_1",
+    lam2: r"\lambda_2",
+    dx_dt: r"\dot{x}",
+    dy_dt: r"\dot{y}",
+    dtheta_dt: r"\dot{\theta}",
+    dc1_dt: r"\dot{c}_1",
+    dc3_dt: r"\dot{c}_3",
+    dV_dt: r"\dot{V}",
+    omega_max: r"\omega_{\max}",
+}
+
+
+def latex(expr: sp.Basic) -> str:
+    r"""LaTeX of an expression of the paper's symbols, with :math:`\lambda`, :math:`\dot c_1`, ... (no equation).
+
+    Parameters
+    ----------
+    expr : sympy.Basic
+        Any expression.
+
+    Returns
+    -------
+    str
+        ``sympy.latex`` with :data:`LATEX_NAMES`.
+
+    Examples
+    --------
+    >>> latex(f * lam + dc1_dt)
+    '\\dot{c}_1 + f \\lambda'
+    """
+    return sp.latex(expr, symbol_names=LATEX_NAMES)
 
 
 def as_paper_symbols(expr: sp.Basic) -> sp.Basic:

@@ -1,0 +1,77 @@
+"""The paper's sweep and robustness study, computed once per ``make report`` and shared.
+
+``linetrack report`` runs the default sweep and the robustness study once,
+writes them to ``reports/``, and stores the results for the chapters it then
+executes (the folder named by :data:`ENV`, a private temporary folder of that
+run). A chapter asks :func:`paper_sweep` or :func:`paper_robustness`: in a
+report run it gets the stored result, anywhere else (JupyterLab) it computes it.
+
+It implements no equation of the paper.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+from pathlib import Path
+from typing import Any
+
+__all__ = ["ENV", "paper_robustness", "paper_sweep", "store"]
+
+#: The environment variable naming the folder of stored results (set by ``linetrack report``).
+ENV = "LINETRACK_RESULTS"
+
+
+def _stored(name: str) -> Any | None:
+    folder = os.environ.get(ENV)
+    path = Path(folder) / f"{name}.pickle" if folder else None
+    if path is None or not path.is_file():
+        return None
+    with path.open("rb") as fh:  # written by this toolkit's own report run, never by a user
+        return pickle.load(fh)
+
+
+def store(folder: Path, *, sweep: Any = None, robustness: Any = None) -> None:
+    """Store results for the chapters of one report run (no equation).
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        The run's private folder (then set :data:`ENV` to it).
+    sweep : SweepResult, optional
+        The default sweep.
+    robustness : RobustnessReport, optional
+        The robustness studies.
+    """
+    for name, value in (("sweep", sweep), ("robustness", robustness)):
+        if value is not None:
+            with (folder / f"{name}.pickle").open("wb") as fh:
+                pickle.dump(value, fh)
+
+
+def paper_sweep():
+    """The default grid swept on the paper's scenario (Eqs. 11 + 14 over the gains).
+
+    Returns
+    -------
+    SweepResult
+        The stored result of the report run, or a fresh one.
+    """
+    from ..numeric import sweep
+    from ..numeric.scenario import paper_scenario
+
+    return _stored("sweep") or sweep.run_sweep(sweep.default_grid(), paper_scenario())
+
+
+def paper_robustness():
+    """Every robustness study of the paper's scenario with the default settings (Eqs. 6, 10-16 perturbed).
+
+    Returns
+    -------
+    RobustnessReport
+        The stored result of the report run, or a fresh one.
+    """
+    from ..numeric.scenario import paper_scenario
+    from ..robustness import RobustnessConfig, run_all
+
+    return _stored("robustness") or run_all(paper_scenario(), RobustnessConfig())

@@ -1,0 +1,80 @@
+"""The README's numbers come from the code: each is printed by a chapter, and the example runs."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+from conftest import ROOT
+
+from linetrack_analysis.numeric.outcome import OUTCOME_DEFINITIONS
+
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+
+
+def _section(title: str) -> str:
+    start = README.index(f"## {title}")
+    end = README.find("\n## ", start + 1)
+    return README[start : end if end > 0 else None]
+
+
+def _notebook_outputs() -> str:
+    text = []
+    for path in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        for cell in json.loads(path.read_text(encoding="utf-8"))["cells"]:
+            for out in cell.get("outputs", []):
+                text.append("".join(out.get("text", "")))
+                for kind in ("text/plain", "text/markdown", "text/latex"):
+                    text.append("".join(out.get("data", {}).get(kind, "")))
+    return "\n".join(text)
+
+
+def test_every_decimal_number_of_the_findings_is_printed_by_a_chapter():
+    found = _section("What it found")
+    findings = found[found.index("The numbers below") :]
+    numbers = set(re.findall(r"(?<![\w.])-?\d+\.\d+(?![\w.])", findings))
+    assert len(numbers) > 15  # the check has something to check
+    outputs = _notebook_outputs()
+    missing = sorted(n for n in numbers if n not in outputs)
+    assert not missing, f"numbers in the README that no chapter prints: {missing}"
+
+
+def test_the_outcome_table_is_the_definitions():
+    rows = {}
+    for line in _section("Outcomes").splitlines():
+        m = re.match(r"\| `(\w+)` \| (.*) \|$", line)
+        if m:
+            rows[m.group(1)] = m.group(2).replace("\\|", "|")
+    assert rows == {str(k): v for k, v in OUTCOME_DEFINITIONS.items()}
+
+
+def test_the_worked_example_prints_what_the_readme_says(tmp_path):
+    example = _section("A worked example: a robot of your own")
+    shown = example.split("```text\n", 1)[1].split("```", 1)[0].strip("\n")
+    toml = example.split("```toml\n", 1)[1].split("```", 1)[0]
+    assert toml in (ROOT / "docs" / "examples" / "small_robot.toml").read_text(encoding="utf-8")
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "linetrack_analysis.cli",
+            "simulate",
+            "--scenario",
+            str(ROOT / "docs" / "examples" / "small_robot.toml"),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    printed = "\n".join(line for line in run.stdout.splitlines() if not line.startswith("wrote"))
+    assert printed == shown
+
+
+def test_the_readme_stands_on_its_own():
+    assert "../shared" not in README and "paper.md" not in README
+    assert "Trajectory Tracking Control for Nonholonomic Mobile Robots" in README
+    assert (ROOT / "docs" / "fig4_coefficients.png").is_file()
