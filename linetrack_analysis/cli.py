@@ -110,7 +110,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario)
     lin = linearize(scenario)
     if args.json:
-        print(_dumps(lin))
+        print(_dumps({**lin.to_json(), "margins": _margins(scenario).to_json()}))
         return 0
     print(f"scenario: {scenario.name}")
     print("A (symbolic) =")
@@ -122,7 +122,31 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     print("eigenvalues: " + ", ".join(f"{z.real:.10g}{z.imag:+.10g}j" for z in lin.eigenvalues))
     zeta = "undefined (omega_n = 0)" if lin.zeta is None else f"{lin.zeta:.10g}"
     print(f"omega_n = {lin.omega_n:.10g} rad/s, zeta = {zeta}: {lin.damping}")
+    _print_margins(_margins(scenario))
     return 0
+
+
+def _margins(scenario):
+    from .numeric.margins import loop_margins
+
+    fps = scenario.sensor.frame_rate if scenario.sensor is not None else None
+    return loop_margins(scenario, fps)
+
+
+def _print_margins(m) -> None:
+    print("the loop broken at omega, L(s) = -K (sI - A0)^-1 B:")
+    for label, mg in (
+        ("continuous", m.continuous),
+        (f"sampled at {m.frame_rate:g} fps" if m.frame_rate else "", m.discrete),
+    ):
+        if mg is None:
+            continue
+        gm = "infinite" if mg.gain_margin is None else f"{mg.gain_margin:.4g}"
+        pm = "none" if mg.phase_margin_deg is None else f"{mg.phase_margin_deg:.4g} deg"
+        dm = "none" if mg.delay_margin_s is None else f"{1000 * mg.delay_margin_s:.4g} ms"
+        frames = "" if mg.delay_margin_frames is None else f" ({mg.delay_margin_frames:.3g} frames)"
+        wgc = "" if mg.gain_crossover is None else f" at {mg.gain_crossover:.4g} rad/s"
+        print(f"  {label}: gain margin {gm}, phase margin {pm}{wgc}, delay margin {dm}{frames}")
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -209,11 +233,16 @@ def _print_summary(summary) -> None:
     )
     print(f"image and world models agree to {summary.image_world_max_diff:.2e}")
     print("peaks and overshoots: relative to the line, over the output samples")
-    if summary.outcome != "converged":
+    if summary.outcome != "converged" or summary.settling_time is None:
+        what = (
+            f"did not converge ({summary.outcome})"
+            if summary.outcome != "converged"
+            else f"did not settle within the {fin.t:g} s record (it converges, over "
+            f"{summary.look_horizon:g} s)"
+        )
         print(
-            f"warning: the loop did not converge ({summary.outcome}): it ends "
-            f"{abs(fin.y):.3g} m from the line, heading {fin.theta:.3g} rad from it, "
-            f"after {fin.t:g} s",
+            f"warning: the loop {what}: at t = {fin.t:g} s it is {abs(fin.y):.3g} m from the line "
+            f"(it started {abs(summary.initial.y):.3g} m away), heading {fin.theta:.3g} rad from it",
             file=sys.stderr,
         )
 
@@ -332,6 +361,77 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_design(args: argparse.Namespace) -> int:
+    from .robot.design import DesignError, design, designed_toml
+
+    scenario = _scenario(args.scenario)
+    out = _out_dir(args.out)
+    print("design: choosing omega_n and verifying the gains", file=sys.stderr, flush=True)
+    try:
+        result = design(scenario)
+    except DesignError as exc:
+        raise InputError(str(exc)) from None
+    from .files import atomic_write
+
+    text = designed_toml(result)
+    paths = _write_outputs(
+        out,
+        {"design.json": result},
+        [],
+        [("designed.toml", lambda path: atomic_write(path, text))],
+    )
+    if args.json:
+        print(_dumps(result))
+        return 0
+    print(
+        f"gains: K1 = {result.K1:.6g}, K2 = {result.K2:.6g}, K3 = {result.K3:.6g} (only K2/K1 and "
+        f"K3/K1 matter), for f = {result.f:.6g}, h = {result.h:.6g} m, s = {result.s:.6g} m/s; "
+        f"a = f s / h = {result.a:.6g} /s"
+    )
+    print(
+        f"linearised loop: zeta = {result.zeta:.4g}, omega_n = {result.omega_n:.4g} rad/s; "
+        f"omega_n set by {result.binding}"
+    )
+    width = max(len(r.target) for r in result.rows)
+    for r in result.rows:
+        mark = "ok  " if r.met else "FAIL"
+        print(f"  {mark} {r.target:<{width}}  asked {r.asked}; got {r.achieved}")
+    _print_margins(result.margins)
+    print("every target met" if result.all_met else "not every target can be met: see FAIL above")
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from .robot.codegen import write_controller
+
+    scenario = _scenario(args.scenario)
+    out = _out_dir(args.out)
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="linetrack-codegen-") as tmp:
+        files = write_controller(scenario, Path(tmp))
+        from .files import atomic_write
+
+        texts = {p.name: p.read_text(encoding="utf-8") for p in files}
+    items = [(name, lambda path, t=t: atomic_write(path, t)) for name, t in texts.items()]
+    from .files import write_output_set
+
+    paths = write_output_set(out, items)
+    if args.json:
+        print(
+            _dumps(
+                {"files": [str(p) for p in paths], "gains": [scenario.K1, scenario.K2, scenario.K3]}
+            )
+        )
+        return 0
+    for path in paths:
+        print(f"wrote {path}")
+    print(f"build: gcc -std=c99 -Wall -Werror -O2 {out}/main.c {out}/linetrack_controller.c -lm")
+    return 0
+
+
 def _robustness_with_progress(scenario, cfg):
     from tqdm import tqdm
 
@@ -379,7 +479,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
             "verification": ver.to_json(),
             "linearization": lin.to_json(),
             "sweep": result.summary().to_json(),
-            "robustness": rob.to_json()["table"],
+            "robustness_verdicts": robustness.report.verdicts(rob),
             "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
         }
         with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
@@ -490,6 +590,26 @@ def build_parser() -> argparse.ArgumentParser:
         "print the results as JSON",
     )
     rob.add_argument("--config", metavar="FILE", help="robustness settings TOML (see README)")
+    command(
+        "design",
+        "gains from targets, verified",
+        "Choose K1, K2, K3 for the [design] targets of a scenario (damping, settling time, "
+        "omega_max, no crossing, poses) on its robot ([sensor], camera.h, robot.s), verify them on "
+        "the nonlinear, sampled and saturated loops, and write design.json and designed.toml.",
+        "linetrack design --scenario my_robot.toml --out runs/design",
+        _cmd_design,
+        "reports/design",
+        "print the design as JSON",
+    )
+    command(
+        "codegen",
+        "the controller as C code",
+        "Write Eq. (6) from two image points (pixels) and the law (14) with the scenario's gains "
+        "as self-contained C (CasADi), with an example main.c.",
+        "linetrack codegen --scenario runs/design/designed.toml --out runs/c",
+        _cmd_codegen,
+        "reports/codegen",
+    )
     report = subcommand(
         "report",
         "write the reports",

@@ -54,6 +54,10 @@ DEFAULTS: dict[str, Any] = {
     "outcome.windows": 4,
     "outcome.growth_factor": 3.0,
     "outcome.max_look": 16.0,
+    # -- linetrack design: runs last this many target settling times; the sampled loop must keep
+    #    a delay margin of delay_safety times the camera's latency
+    "design.horizon_factor": 3.0,
+    "design.delay_safety": 2.0,
     # -- margins found on a grid are bisected to this relative width (numeric.bisection)
     "margins.rtol": 1e-3,
     # -- the linearisation: relative band around zeta = 1 called critical damping

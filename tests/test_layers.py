@@ -18,6 +18,16 @@ ALLOWED = {
     "paper": {"symbolic"},
     "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
     "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
+    "robot": {
+        "symbolic",
+        "numeric",
+        "robustness",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+    },
     "publish": {
         "symbolic",
         "paper",

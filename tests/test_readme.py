@@ -31,13 +31,32 @@ def _notebook_outputs() -> str:
     return "\n".join(text)
 
 
-def test_every_decimal_number_of_the_findings_is_printed_by_a_chapter():
+#: Numbers that are references, not results: equation, figure, section and chapter numbers.
+_REFERENCE = re.compile(r"(Eqs?\.|Fig\.|chapters?|Section|\(K1|degree)\s*[-(]?$")
+
+
+def _result_numbers(text: str) -> set[str]:
+    found = set()
+    for m in re.finditer(r"(?<![\w.])-?\d+(?:\.\d+)?(?![\w.])", text):
+        before = text[max(0, m.start() - 12) : m.start()]
+        if _REFERENCE.search(before) or (
+            text[m.start() - 1 : m.start()] == "("
+            and text[m.end() : m.end() + 1] in (")", "-", ",")
+        ):
+            continue  # "(14)", "Eq. 12", "(1)-(6)"
+        found.add(m.group())
+    return found
+
+
+def test_every_number_of_the_findings_is_printed_by_a_chapter():
     found = _section("What it found")
     findings = found[found.index("The numbers below") :]
-    numbers = set(re.findall(r"(?<![\w.])-?\d+\.\d+(?![\w.])", findings))
-    assert len(numbers) > 15  # the check has something to check
+    numbers = _result_numbers(findings)
+    assert len(numbers) > 20  # the check has something to check
     outputs = _notebook_outputs()
-    missing = sorted(n for n in numbers if n not in outputs)
+    missing = sorted(
+        n for n in numbers if not re.search(rf"(?<![\w.]){re.escape(n)}(?![\d])", outputs)
+    )
     assert not missing, f"numbers in the README that no chapter prints: {missing}"
 
 
@@ -78,3 +97,34 @@ def test_the_readme_stands_on_its_own():
     assert "../shared" not in README and "paper.md" not in README
     assert "Trajectory Tracking Control for Nonholonomic Mobile Robots" in README
     assert (ROOT / "docs" / "fig4_coefficients.png").is_file()
+
+
+def test_the_robot_example_prints_what_the_readme_says(tmp_path):
+    section = _section("From the paper to your robot")
+    shown = section.split("```text\n", 1)[1].split("```", 1)[0].strip("\n")
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "linetrack_analysis.cli",
+            "design",
+            "--scenario",
+            str(ROOT / "linetrack_analysis" / "scenarios" / "example_robot.toml"),
+            "--out",
+            str(tmp_path / "design"),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    printed = "\n".join(line for line in run.stdout.splitlines() if not line.startswith("wrote"))
+    assert printed == shown
+
+
+def test_every_optional_scenario_key_is_documented():
+    from linetrack_analysis.numeric.scenario import OPTIONAL_SCHEMA
+
+    reference = (ROOT / "docs" / "reference.md").read_text(encoding="utf-8")
+    for table, keys in OPTIONAL_SCHEMA.items():
+        for key in keys:
+            assert f"`{table}.{key}`" in reference, f"{table}.{key}"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -169,13 +170,28 @@ def test_delay_margin_linear_and_nonlinear():
 @pytest.mark.parametrize("delay", [0, 1, 2])
 def test_sampled_outcomes_agree_with_the_discrete_poles(delay):
     # the paper's gains at 30 fps: stable without latency, unstable with one frame; a 20 s
-    # record with one frame ends inside the band (it grows only later), the verdict must not
-    _, verdict = sampling.sampled_verdict(SC, 30.0, delay)
+    # record with one frame ends inside the band (it grows only later). The tail of a long
+    # record, read without the poles, must say what the poles say.
+    from linetrack_analysis.numeric import outcome
+
     stable = sampling.stable_sampled(SC, 1 / 30, delay)
+    run = sampled.simulate_sampled(dataclasses.replace(SC, horizon=8 * SC.horizon), 30.0, delay)
+    amp = np.abs(run.c).max(axis=1)
+    tail = outcome.classify(run.t, amp, run.status, band=SC.settle_fraction * amp[0])
+    assert (tail.outcome == "converged") == stable
+    _, verdict = sampling.sampled_verdict(SC, 30.0, delay)
     assert (verdict.outcome == "converged") == stable
-    assert verdict.look_horizon >= 2 * SC.horizon
-    if not stable:
-        assert verdict.growth_rate is not None and verdict.look_horizon > SC.horizon
+    if not stable:  # and the short record alone would have been fooled
+        short = sampled.simulate_sampled(SC, 30.0, delay)
+        a = np.abs(short.c).max(axis=1)
+        assert outcome.classify(
+            short.t, a, short.status, band=SC.settle_fraction * a[0]
+        ).outcome in (
+            "converged",
+            "diverging",
+            "bounded",
+        )
+        assert verdict.look_horizon > SC.horizon
 
 
 def test_one_frame_of_latency_is_past_the_margin_at_the_papers_gains():

@@ -60,6 +60,7 @@ __all__ = [
     "control_law",
     "heading",
     "lateral_offset",
+    "measured_points",
     "observe",
     "project",
     "unicycle_step",
@@ -195,10 +196,10 @@ def coefficients_of_pose(
 
 
 @cache
-def _projection():
+def _projection(module: str = "math"):
     px, py = sp.symbols("px py", real=True)
     uv = geometry.project_floor_point(px, py)
-    return sp.lambdify((px, py, x, y, theta, f, h), list(uv), "math")
+    return sp.lambdify((px, py, x, y, theta, f, h), list(uv), module)
 
 
 def project(
@@ -227,6 +228,35 @@ def project(
     """
     uu, vv = _projection()(px, py, q[0], q[1], q[2], f_, h_)
     return float(uu), float(vv)
+
+
+def measured_points(along, across, heading, spacing: float, f_: float, h_: float):
+    """The images of the two floor points of Eq. (6), ``spacing`` either side of the robot (Eqs. 1-6).
+
+    Parameters
+    ----------
+    along, across, heading : float or numpy.ndarray
+        The pose(s) in line coordinates.
+    spacing : float
+        Distance of each point from the robot's foot on the line, along it.
+    f_, h_ : float
+        Focal length and height.
+
+    Returns
+    -------
+    tuple
+        ``(u1, v1, u2, v2)``: the point behind, then the point ahead (arrays
+        for array input).
+
+    Examples
+    --------
+    >>> [round(float(z), 6) for z in measured_points(0.0, 0.0, 0.0, 0.5, 1.0, 1.0)]
+    [-0.5, 0.0, 0.5, 0.0]
+    """
+    proj = _projection("numpy")
+    u1_, v1_ = proj(along - spacing, 0.0 * along, along, across, heading, f_, h_)
+    u2_, v2_ = proj(along + spacing, 0.0 * along, along, across, heading, f_, h_)
+    return u1_, v1_, u2_, v2_
 
 
 @cache

@@ -26,8 +26,9 @@ windows:
 :func:`look_longer` applies the rule of a longer look: it classifies the run
 over its horizon, then over twice the horizon, and so on until two
 successive records agree, or the run ends early (at most
-``outcome.max_look`` horizons). A growing run is followed on until it
-leaves, or stops growing (a limit cycle), or the longest record ends.
+``outcome.max_look`` horizons). A growing run, and a bounded one whose
+envelope still decays, are followed on until they leave, settle, or stop
+changing (a limit cycle), or the longest record ends.
 
 It implements no equation of the paper; it classifies runs of Eqs. (10), (11)
 and (14).
@@ -195,6 +196,16 @@ def classify(
     return Verdict(outcome, slope, span)
 
 
+def _unsettled(v: Verdict) -> bool:
+    """A growing run, or a bounded one still decaying, has not met its fate: look on."""
+    if v.outcome == Outcome.DIVERGING:
+        return True
+    if v.outcome == Outcome.BOUNDED and v.growth_rate is not None:
+        tail = get_default("outcome.tail_fraction") * v.look_horizon
+        return math.exp(v.growth_rate * tail) < 1 / _FLAT
+    return False
+
+
 def look_longer(
     run: Callable[[float], tuple[np.ndarray, np.ndarray, str]],
     horizon: float,
@@ -244,7 +255,7 @@ def look_longer(
         verdict = classify(*run(T), band, linear_stable=linear_stable)
         if verdict.outcome in _EARLY:
             return verdict
-        if verdict.outcome == previous.outcome and verdict.outcome != Outcome.DIVERGING:
-            return verdict  # a growing run has not met its fate: look on
+        if verdict.outcome == previous.outcome and not _unsettled(verdict):
+            return verdict
         previous = verdict
     return previous

@@ -29,10 +29,13 @@ import numpy as np
 from ..limits import RANGES, check_range
 
 __all__ = [
+    "OPTIONAL_SCHEMA",
     "SCHEMA",
+    "DesignTargets",
     "Scenario",
     "ScenarioError",
     "ScenarioWarning",
+    "Sensor",
     "load_scenario",
     "paper_scenario",
     "scenario_from_dict",
@@ -91,6 +94,112 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
 }
 _MAX_SAMPLES = 2_000_000
 
+#: Optional tables: a camera as its datasheet describes it, and the targets of ``linetrack design``.
+#: Left out, a scenario is the paper's idealised camera (``camera.f`` on the image plane).
+OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
+    "sensor": {
+        "resolution": ("intpair", "px", "image width (along the heading, u) and height (v), > 0"),
+        "focal_px": ("num", "px", "focal length in pixels, > 0"),
+        "focal_mm": ("num", "mm", "focal length, with pixel_pitch_um instead of focal_px"),
+        "pixel_pitch_um": ("num", "um", "pixel pitch, with focal_mm"),
+        "fov_deg": ("num", "deg", "field of view across the width, instead of a focal length"),
+        "principal_point": ("pair", "px", "[u, v] of the optical axis, from the image's corner"),
+        "frame_rate": ("num", "1/s", "frames per second, > 0"),
+        "latency_frames": ("int", "frames", "frames between a picture and the input from it, >= 0"),
+        "noise_px": ("num", "px", "standard deviation of each image coordinate, >= 0"),
+    },
+    "design": {
+        "zeta": ("num", "", "target damping ratio of the linearised loop, > 0"),
+        "settling_time": ("num", "s", "target settling time of the 2 % band, > 0"),
+        "omega_max": ("num", "rad/s", "the actuator's limit on |omega|, > 0"),
+        "no_crossing": ("bool", "", "the robot must not cross the line (overshoot of y)"),
+        "poses": (
+            "poses",
+            "m, rad",
+            "initial poses [y, theta] relative to the line to verify from",
+        ),
+    },
+}
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A camera as its datasheet describes it (the ``[sensor]`` table).
+
+    Image coordinates are pixels measured from the principal point, ``u``
+    along the heading (the image's width), ``v`` to the right (its height);
+    the model's focal length ``f`` is then ``focal_px`` (Eqs. 1-5 in pixels).
+
+    Attributes
+    ----------
+    resolution : tuple of int
+        Width and height [px].
+    focal_px : float
+        Focal length [px].
+    principal_point : tuple of float
+        The optical axis in the image, from its corner [px].
+    frame_rate : float or None
+        Frames per second.
+    latency_frames : int
+        Latency [frames].
+    noise_px : float
+        Noise on each image coordinate [px].
+    """
+
+    resolution: tuple[int, int]
+    focal_px: float
+    principal_point: tuple[float, float]
+    frame_rate: float | None = None
+    latency_frames: int = 0
+    noise_px: float = 0.0
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(u_min, u_max, v_min, v_max)`` of the image, relative to the principal point [px]."""
+        (w, hh), (cu, cv) = self.resolution, self.principal_point
+        return (-cu, w - cu, -cv, hh - cv)
+
+    def in_view(self, u, v):
+        """Whether image points ``(u, v)`` (relative to the principal point) are in the image.
+
+        Parameters
+        ----------
+        u, v : float or numpy.ndarray
+            Image coordinates [px].
+
+        Returns
+        -------
+        bool or numpy.ndarray
+            Inside the rectangle (its edges included).
+        """
+        u0, u1, v0, v1 = self.bounds
+        return (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+
+
+@dataclass(frozen=True)
+class DesignTargets:
+    """What ``linetrack design`` is asked for (the ``[design]`` table).
+
+    Attributes
+    ----------
+    zeta : float
+        Damping ratio of the linearised loop.
+    settling_time : float
+        Settling time of the 2 % band [s].
+    omega_max : float or None
+        The actuator's limit [rad/s].
+    no_crossing : bool
+        The robot must not cross the line.
+    poses : tuple of tuple
+        Initial poses ``(y, theta)`` relative to the line to verify from.
+    """
+
+    zeta: float
+    settling_time: float
+    omega_max: float | None = None
+    no_crossing: bool = True
+    poses: tuple[tuple[float, float], ...] = ()
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -116,6 +225,10 @@ class Scenario:
         Direction of the line.
     horizon, dt, rtol, atol, settle_fraction : float
         Simulation settings.
+    sensor : Sensor or None
+        A pixel camera (then ``f`` is in pixels and the image bounds the view).
+    design : DesignTargets or None
+        Targets for ``linetrack design``.
     """
 
     name: str
@@ -137,6 +250,8 @@ class Scenario:
     rtol: float
     atol: float
     settle_fraction: float
+    sensor: Sensor | None = None
+    design: DesignTargets | None = None
 
     @property
     def params(self) -> dict[str, float]:
@@ -200,7 +315,32 @@ class Scenario:
                 "atol": self.atol,
                 "settle_fraction": self.settle_fraction,
             },
+            **({"sensor": _sensor_dict(self.sensor)} if self.sensor else {}),
+            **({"design": _design_dict(self.design)} if self.design else {}),
         }
+
+
+def _sensor_dict(sn: Sensor) -> dict[str, Any]:
+    out: dict[str, Any] = {
+        "resolution": list(sn.resolution),
+        "focal_px": sn.focal_px,
+        "principal_point": list(sn.principal_point),
+        "latency_frames": sn.latency_frames,
+        "noise_px": sn.noise_px,
+    }
+    if sn.frame_rate is not None:
+        out["frame_rate"] = sn.frame_rate
+    return out
+
+
+def _design_dict(d: DesignTargets) -> dict[str, Any]:
+    out: dict[str, Any] = {"zeta": d.zeta, "settling_time": d.settling_time}
+    if d.omega_max is not None:
+        out["omega_max"] = d.omega_max
+    out["no_crossing"] = d.no_crossing
+    if d.poses:
+        out["poses"] = [list(p) for p in d.poses]
+    return out
 
 
 def _paper_dict() -> dict[str, Any]:
@@ -236,8 +376,10 @@ def _check_value(table: str, key: str, kind: str, value: Any) -> Any:
 def _merge(base: dict[str, Any], user: dict[str, Any]) -> dict[str, Any]:
     merged = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
     for key, value in user.items():
+        if key in OPTIONAL_SCHEMA:
+            continue  # read by _optional_tables from the user's own data
         if key not in SCHEMA and key not in SCHEMA[""]:
-            known = ", ".join([*SCHEMA[""], *(f"[{k}]" for k in SCHEMA if k)])
+            known = ", ".join([*SCHEMA[""], *(f"[{k}]" for k in (*SCHEMA, *OPTIONAL_SCHEMA) if k)])
             raise ScenarioError(f"{key} = {value!r}: unknown key or table (known: {known})")
         if key in SCHEMA[""]:
             merged[key] = value
@@ -252,6 +394,135 @@ def _merge(base: dict[str, Any], user: dict[str, Any]) -> dict[str, Any]:
                 )
             merged[key][sub] = subval
     return merged
+
+
+def _optional(table: str, data: dict[str, Any]) -> dict[str, Any]:
+    raw = data.get(table)
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{table} = {raw!r}: must be a table [{table}]")
+    out = {}
+    for key, value in raw.items():
+        if key not in OPTIONAL_SCHEMA[table]:
+            known = ", ".join(OPTIONAL_SCHEMA[table])
+            raise ScenarioError(
+                f"{table}.{key} = {value!r}: unknown key (known in [{table}]: {known})"
+            )
+        kind = OPTIONAL_SCHEMA[table][key][0]
+        name = f"{table}.{key}"
+        if kind == "intpair":
+            if not (
+                isinstance(value, list)
+                and len(value) == 2
+                and all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in value)
+            ):
+                raise ScenarioError(
+                    f"{name} = {value!r}: must be [width, height], positive integers"
+                )
+            value = (int(value[0]), int(value[1]))
+        elif kind == "int":
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise ScenarioError(f"{name} = {value!r}: must be an integer >= 0")
+        elif kind == "bool":
+            if not isinstance(value, bool):
+                raise ScenarioError(f"{name} = {value!r}: must be true or false")
+        elif kind == "poses":
+            if not (isinstance(value, list) and value and all(isinstance(p, list) for p in value)):
+                raise ScenarioError(f"{name} = {value!r}: must be a list of [y, theta] poses")
+            value = tuple(
+                _check_value(table, f"{key}[{i}]", "pair", p) for i, p in enumerate(value)
+            )
+            for y_, th in value:
+                for sub, val in (("pose.y", y_), ("initial.theta", th)):
+                    why = check_range(sub, val)
+                    if why:
+                        raise ScenarioError(f"{name}: {why}")
+                if abs(th) >= math.pi / 2:
+                    raise ScenarioError(
+                        f"{name} = {list(map(list, value))!r}: every heading must satisfy |theta| < pi/2"
+                    )
+        else:
+            value = _check_value(table, key, kind, value)
+            for item in value if isinstance(value, tuple) else (value,):
+                why = check_range(name, item) if name in RANGES else None
+                if why:
+                    raise ScenarioError(why)
+        out[key] = value
+    return out
+
+
+def _sensor(data: dict[str, Any]) -> Sensor | None:
+    v = _optional("sensor", data)
+    if not v:
+        return None
+    if "resolution" not in v:
+        raise ScenarioError(
+            f"sensor = {data['sensor']!r}: needs sensor.resolution = [width, height]"
+        )
+    given = [k for k in ("focal_px", "focal_mm", "fov_deg") if k in v]
+    if len(given) != 1:
+        raise ScenarioError(
+            f"sensor = {data['sensor']!r}: give exactly one of sensor.focal_px, sensor.focal_mm "
+            f"(with sensor.pixel_pitch_um) or sensor.fov_deg"
+        )
+    if ("focal_mm" in v) != ("pixel_pitch_um" in v):
+        raise ScenarioError(
+            f"sensor = {data['sensor']!r}: sensor.focal_mm and sensor.pixel_pitch_um go together"
+        )
+    for key in ("focal_px", "focal_mm", "pixel_pitch_um", "frame_rate"):
+        if key in v and v[key] <= 0:
+            raise ScenarioError(f"sensor.{key} = {v[key]!r}: must be > 0")
+    if "fov_deg" in v and not 0 < v["fov_deg"] < 180:
+        raise ScenarioError(f"sensor.fov_deg = {v['fov_deg']!r}: must be in (0, 180)")
+    if v.get("noise_px", 0.0) < 0:
+        raise ScenarioError(f"sensor.noise_px = {v['noise_px']!r}: must be >= 0")
+    width, height = v["resolution"]
+    if "focal_px" in v:
+        focal = v["focal_px"]
+    elif "focal_mm" in v:
+        focal = v["focal_mm"] * 1e3 / v["pixel_pitch_um"]
+    else:
+        focal = (width / 2) / math.tan(math.radians(v["fov_deg"]) / 2)
+    centre = v.get("principal_point", (width / 2, height / 2))
+    if not (0 <= centre[0] <= width and 0 <= centre[1] <= height):
+        raise ScenarioError(
+            f"sensor.principal_point = {list(centre)!r}: must lie in the {width} x {height} image"
+        )
+    return Sensor(
+        resolution=(width, height),
+        focal_px=float(focal),
+        principal_point=(float(centre[0]), float(centre[1])),
+        frame_rate=v.get("frame_rate"),
+        latency_frames=int(v.get("latency_frames", 0)),
+        noise_px=float(v.get("noise_px", 0.0)),
+    )
+
+
+def _design(data: dict[str, Any]) -> DesignTargets | None:
+    v = _optional("design", data)
+    if not v:
+        return None
+    for key in ("zeta", "settling_time"):
+        if key not in v:
+            raise ScenarioError(f"design = {data['design']!r}: needs design.{key}")
+    for key in ("zeta", "settling_time", "omega_max"):
+        if key in v and v[key] <= 0:
+            raise ScenarioError(f"design.{key} = {v[key]!r}: must be > 0")
+    no_crossing = v.get("no_crossing", True)
+    if no_crossing and v["zeta"] < 1:
+        raise ScenarioError(
+            f"design.zeta = {v['zeta']!r}: with design.no_crossing = true the target contradicts "
+            f"itself (a linearised loop with zeta < 1 crosses the line); ask for zeta >= 1 or "
+            f"no_crossing = false"
+        )
+    return DesignTargets(
+        zeta=v["zeta"],
+        settling_time=v["settling_time"],
+        omega_max=v.get("omega_max"),
+        no_crossing=no_crossing,
+        poses=v.get("poses", ()),
+    )
 
 
 def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = None) -> Scenario:
@@ -279,6 +550,15 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     ScenarioWarning
         When ``s = 0`` (Eq. 16 then no longer forces ``c3 -> 0``).
     """
+    sensor = _sensor(data)
+    design = _design(data)
+    if sensor is not None:
+        if "f" in (data.get("camera") or {}):
+            raise ScenarioError(
+                f"camera.f = {data['camera']['f']!r}: with a [sensor] the focal length follows from "
+                f"it (sensor.focal_px, focal_mm and pixel_pitch_um, or fov_deg); leave camera.f out"
+            )
+        data = {**data, "camera": {**(data.get("camera") or {}), "f": sensor.focal_px}}
     merged = _merge(base if base is not None else _paper_dict(), data)
     values: dict[str, Any] = {}
     for table, keys in SCHEMA.items():
@@ -330,6 +610,8 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         rtol=v["simulation.rtol"],
         atol=v["simulation.atol"],
         settle_fraction=v["simulation.settle_fraction"],
+        sensor=sensor,
+        design=design,
     )
     from .linearization import time_scale_problem  # the closed forms (sympy, numpy)
 

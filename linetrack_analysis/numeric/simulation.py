@@ -47,6 +47,7 @@ __all__ = [
     "SimulationSummary",
     "WorldPose",
     "domain_end",
+    "field_of_view_end",
     "initial_coefficients",
     "reference_image_trajectories",
     "simulate",
@@ -56,8 +57,8 @@ __all__ = [
 ]
 
 #: Possible values of :attr:`SimulationResult.status`.
-STATUSES = (Status.OK, Status.LEFT_DOMAIN, Status.INTEGRATION_FAILED)
-CSV_COLUMNS = ("t", "x", "y", "theta", "c1", "c3", "omega", "V")
+STATUSES = (Status.OK, Status.LEFT_DOMAIN, Status.LOST_LINE, Status.INTEGRATION_FAILED)
+CSV_COLUMNS = ("t", "x", "y", "theta", "c1", "c3", "omega", "V", "along", "offset", "heading")
 
 
 def initial_coefficients(scenario: Scenario) -> tuple[float, float]:
@@ -558,6 +559,37 @@ def simulation_verdict(scenario: Scenario) -> Verdict:
     return outcome.look_longer(run, scenario.horizon, band)
 
 
+def field_of_view_end(scenario: Scenario, along, across, heading) -> int:
+    """How many leading samples keep both points of Eq. (6) inside the sensor's image (Eqs. 1-6).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its :attr:`~.scenario.Scenario.sensor` (no sensor: an unbounded image).
+    along, across, heading : numpy.ndarray
+        The record's poses in line coordinates.
+
+    Returns
+    -------
+    int
+        The index of the first sample with a point outside (the length if none is).
+    """
+    n = int(np.size(along))
+    if scenario.sensor is None or n == 0:
+        return n
+    u1_, v1_, u2_, v2_ = closed_loop.measured_points(
+        np.asarray(along),
+        np.asarray(across),
+        np.asarray(heading),
+        scenario.spacing,
+        scenario.f,
+        scenario.h,
+    )
+    ok = scenario.sensor.in_view(u1_, v1_) & scenario.sensor.in_view(u2_, v2_)
+    bad = np.nonzero(~ok)[0]
+    return int(bad[0]) if bad.size else n
+
+
 def simulate(scenario: Scenario) -> SimulationResult:
     """Simulate the closed loop, Eqs. (10), (11), (14), in the image and on the floor.
 
@@ -601,12 +633,21 @@ def simulate(scenario: Scenario) -> SimulationResult:
         for v in meas(q, ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(line), 1, n))
     )
     states = np.vstack([q, c_w, w, V])
-    _, _, rel_theta = scenario.to_line_frame(q[0], q[1], q[2])
+    along, across, rel_theta = scenario.to_line_frame(q[0], q[1], q[2])
     end = domain_end(rel_theta, image_c, states)
     if end < n:
         status = Status.LEFT_DOMAIN
         message = f"left the model's domain (|theta| -> pi/2) at t = {t[end]:.6g} s; record ends at t = {t[max(end - 1, 0)]:.6g} s"
         end = max(end, 1)
+    lost = field_of_view_end(scenario, along[:end], across[:end], rel_theta[:end])
+    if lost < end:
+        status = Status.LOST_LINE
+        message = (
+            f"a point of Eq. (6) left the {scenario.sensor.resolution[0]} x "
+            f"{scenario.sensor.resolution[1]} image at t = {t[lost]:.6g} s; record ends at "
+            f"t = {t[max(lost - 1, 0)]:.6g} s"
+        )
+        end = max(lost, 1)
     sl = slice(0, end)
     return SimulationResult(
         scenario=scenario,
@@ -625,7 +666,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
 
 
 def write_csv(result: SimulationResult, path: Path) -> None:
-    """Write the trajectory, columns ``t, x, y, theta, c1, c3, omega, V`` (Eqs. 10-14).
+    """Write the trajectory: ``t``, the world pose ``x, y, theta``, ``c1, c3, omega, V``, and the pose relative to the line ``along, offset, heading`` (Eqs. 10-14).
 
     Parameters
     ----------
@@ -634,6 +675,7 @@ def write_csv(result: SimulationResult, path: Path) -> None:
     path : pathlib.Path
         The file; written atomically, 12 significant digits, ``\\n`` endings.
     """
+    along, offset, heading = result.scenario.to_line_frame(result.x, result.y, result.theta)
     cols = [
         result.t,
         result.x,
@@ -643,6 +685,9 @@ def write_csv(result: SimulationResult, path: Path) -> None:
         result.c3,
         result.omega,
         result.V,
+        along,
+        offset,
+        heading,
     ]
     data = np.vstack(cols)
     if not np.isfinite(data).all():

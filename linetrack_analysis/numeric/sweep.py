@@ -646,7 +646,7 @@ class SweepResult:
             disagreements=int(np.sum(r["disagree"])),
             linear_underdamped=int(np.sum(r["damping"] == "underdamped")),
             criterion=(
-                f"fastest settling with overshoot_y <= {self.grid.overshoot_tol:g} and "
+                f"fastest settling with an overshoot of y <= {self.grid.overshoot_tol:g} and "
                 f"peak |omega| <= {self.grid.omega_max:g} rad/s, converged from every initial pose"
             ),
             best=self.best,

@@ -462,7 +462,7 @@ def derivations() -> dict[str, Derivation]:
             geometry.line_image(),
             {a1: a[0], a2: a[1], a3: a[2], u: pu, v: pv},
             (*pose, lam),
-            "Pinhole projection of the floor points (lam, 0, 0): an affine image, hence a line.",
+            "Pinhole projection of the floor points (lambda, 0, 0): an affine image, hence a line.",
         ),
         Derivation(
             "2",

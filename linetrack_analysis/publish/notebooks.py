@@ -75,13 +75,6 @@ def notebook_paths(folder: Path = NOTEBOOK_DIR) -> list[Path]:
 
 def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
     nb = copy.deepcopy(nb)
-    number = 0
-    for cell in nb.cells:  # captions of plots.show, numbered through the document
-        for out in cell.get("outputs", []):
-            md = out.get("data", {}).get("text/markdown", "")
-            if md.startswith("*Figure: "):
-                number += 1
-                out["data"]["text/markdown"] = md.replace("*Figure: ", f"*Figure {number}: ", 1)
     for cell in nb.cells:
         cell.metadata.pop("execution", None)
         if cell.cell_type == "code":
@@ -208,9 +201,15 @@ def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
     from nbconvert.utils.pandoc import PandocMissing
 
     nb = copy.deepcopy(nb)
-    for (
-        cell
-    ) in nb.cells:  # LaTeX numbers the sections: a heading's own "5." would be a second number
+    number = 0
+    for cell in nb.cells:  # captions of plots.show, numbered through the document
+        for out in cell.get("outputs", []):
+            md = out.get("data", {}).get("text/markdown", "")
+            if md.startswith("*Figure: "):
+                number += 1
+                out["data"]["text/markdown"] = md.replace("*Figure: ", f"*Figure {number}: ", 1)
+    # LaTeX numbers the sections: a heading's own "5." would be a second number
+    for cell in nb.cells:
         if cell.cell_type == "markdown":
             cell.source = re.sub(r"^(#+) \d+\.\s+", r"\1 ", cell.source, flags=re.MULTILINE)
     exporter = PDFExporter()
@@ -249,7 +248,10 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
     facts : dict
         ``verification`` (``linetrack check --json``), ``linearization``
         (``linetrack linearize --json``) and ``sweep`` (the sweep summary), as
-        JSON data or as the records they are written from.
+        JSON data or as the records they are written from; optionally
+        ``robustness_verdicts`` (Markdown bullets,
+        :func:`..robustness.report.verdicts`) and ``fig4`` (the path of the
+        reproduced Fig. 4).
 
     Returns
     -------
@@ -291,18 +293,18 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
 
     def best_row(label: str, rec: dict[str, Any] | None) -> str:
         if rec is None:
-            return f"| {label} | none meets the criterion | | | | | |"
+            return f"| {label} | none meets the criterion | | | | | | |"
         worst = max(rec["per_pose"], key=lambda p: p["settling_time"] or float("inf"))
         ts = worst["settling_time"]
         return (
             f"| {label} | {rec['K2_over_K1']:.4g} | {rec['K3_over_K1']:.4g} | {rec['s']:g} | "
-            f"{rec['zeta']:.3g} | {'n/a' if ts is None else f'{ts:.2f} s'} | "
-            f"{rec['peak_omega']:.3g} rad/s |"
+            f"{rec['zeta']:.3g} | ({worst['y0']:g} m, {worst['theta0']:g} rad) | "
+            f"{'n/a' if ts is None else f'{ts:.2f} s'} | {worst['peak_omega']:.3g} rad/s |"
         )
 
     poses = "; ".join(f"({y:g} m, {th:g} rad)" for y, th in sw["initial_poses"])
     text = [
-        "# Summary",
+        "# Summary {.unnumbered}",
         "",
         f"**The equations.** Re-derived with sympy from the camera geometry and the unicycle model, "
         f"Eqs. {_id_ranges(agree)} agree with the paper as printed. The others:",
@@ -320,20 +322,17 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
         f"rad/s, $\\zeta$ = {lin['zeta']:.4g}, {lin['damping']}).",
         "",
         f"**Best gains** (the law depends on the ratios only; {sw['closed_loops']} loops; "
-        f"{cell(sw['criterion'])}; settling from the slower of the poses {poses}):",
+        f"{cell(sw['criterion'])}; figures from the slower of the poses {poses}):",
         "",
-        "| | K2/K1 | K3/K1 | s [m/s] | zeta | settling | peak omega |",
-        "|---|---|---|---|---|---|---|",
+        "| | K2/K1 | K3/K1 | s [m/s] | zeta | from (y, theta) | settling | peak omega |",
+        "|---|---|---|---|---|---|---|---|",
         best_row("best", sw["best"]),
         best_row("best at the paper's speed", sw["best_at_scenario_speed"]),
         best_row("the paper's", sw["paper"]),
     ]
-    robust = facts.get("robustness") or []
-    if robust:
-        first = sorted(robust, key=lambda row: row["effect"] != "sampling and delay")
-        text += ["", "**Robustness of the claim** (chapter 7), latency first:", ""]
-        text += ["| effect | margin found |", "|---|---|"]
-        text += [f"| {cell(row['effect'])} | {cell(row['margin'])} |" for row in first]
+    verdict_lines = facts.get("robustness_verdicts") or []
+    if verdict_lines:  # latency first: the practical headline
+        text += ["", "**Robustness of the claim** (chapter 7):", "", *verdict_lines]
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
     fig4 = facts.get("fig4")

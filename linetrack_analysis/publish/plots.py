@@ -242,7 +242,7 @@ def plot_sweep_heatmaps(result: SweepResult) -> Figure:
 
     handles, _ = axes[0].get_legend_handles_labels()
     handles.append(Patch(facecolor="0.85", label="not settled within the horizon"))
-    axes[0].legend(handles=handles, loc="lower right", fontsize=8)
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8)
     fig.suptitle(
         f"Gains as ratios (K1 = {k1:g} in the grid), s = {sv:g}, from (y, theta) = "
         f"({y0:g} m, {th0:g} rad)"

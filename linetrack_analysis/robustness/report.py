@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from ..defaults import get_default
 from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
 from .calibration import CalibrationStudy, calibration_analysis
@@ -120,10 +121,16 @@ def margin_table(
     return (
         MarginRow(
             "calibration ratio kappa (estimated f/h over the true f/h)",
-            f"settles within {_g(cal.settles_from.horizon)} s for kappa in "
-            f"[{_g(cal.settles_from.value)}, {_g(cal.settles_up_to.value)}] (bisected; grid "
-            f"{_g(cal.settles_from.grid_value)}..{_g(cal.settles_up_to.grid_value)}); outcome "
-            f"converged for kappa in {f'[{kc[0]:.3g}, {kc[1]:.3g}]' if kc else 'none'} of "
+            f"settles within {_g(cal.settles_from.horizon)} s for kappa "
+            f"{_margin_text(cal.settles_from)}"
+            + (
+                f" up to {cal.settles_up_to.value:.3g}"
+                + (" (the grid's end)" if cal.settles_up_to.bracket is None else " (bisected)")
+                if cal.settles_up_to.value is not None
+                else ""
+            )
+            + f"; outcome converged for kappa in "
+            f"{f'[{kc[0]:.3g}, {kc[1]:.3g}]' if kc else 'none'} of the grid "
             f"{cfg.kappa[0]:g}..{cfg.kappa[1]:g}; the Lyapunov proof needs kappa = 1",
         ),
         MarginRow(
@@ -162,11 +169,10 @@ def margin_table(
         ),
         MarginRow(
             "saturation of omega at omega_max",
-            f"converges for omega_max >= {_g(sat.converges_from.value)} rad/s (bisected; grid "
-            f"{_g(sat.converges_from.grid_value)}; records up to {_g(sat.converges_from.horizon)} s); "
-            f"settles within {_g(sat.settles_from.horizon)} s for omega_max >= "
-            f"{_g(sat.settles_from.value)} (grid {_g(sat.settles_from.grid_value)}); unsaturated "
-            f"peak {sat.unsaturated_peak_omega:.3g} rad/s",
+            f"converges for omega_max {_margin_text(sat.converges_from, 'rad/s')}; settles "
+            f"within {_g(sat.settles_from.horizon)} s for omega_max "
+            f"{_margin_text(sat.settles_from, 'rad/s')}; unsaturated peak "
+            f"{sat.unsaturated_peak_omega:.3g} rad/s",
         ),
         MarginRow(
             "loop closed on rendered images",
@@ -198,45 +204,80 @@ def verdicts(rep: RobustnessReport) -> list[str]:
     cal, mount, sat = rep.calibration, rep.mounting, rep.saturation
     late = samp.nonlinear_one_frame_more
     frames = m.max_stable_delay_frames
-    delay = (
-        "the loop is unstable at this frame rate even without latency"
-        if m.delay_margin_s is None
-        else f"the sampled loop tolerates {1000 * m.delay_margin_s:.3g} ms of latency "
-        f"({frames} whole frames of {1000 / cfg.frame_rate:.3g} ms)"
-    )
-    out = [
-        f"**Latency** (at {cfg.frame_rate:g} fps): {delay}. With {_frames((frames or 0) + 1)} the "
-        f"equilibrium is unstable and the run is *{late.outcome}*"
-        + (
-            " (a sustained oscillation: its envelope neither grows nor decays)"
-            if late.outcome == "bounded"
-            else ""
+    if m.delay_margin_s is None:
+        latency = (
+            f"**Latency** (at {cfg.frame_rate:g} fps): the sampled loop is unstable at this frame "
+            f"rate even without latency (run: *{late.outcome}*); the lowest stable frame rate is "
+            f"{_g(m.min_stable_frame_rate)} fps."
         )
-        + f", read from records up to {late.look_horizon:g} s: the "
-        f"{rep.calibration.settles_from.horizon:g} s horizon ends before the growth shows. The "
-        f"claim fails for a camera this slow at these gains; the lowest stable frame rate without "
-        f"latency is {_g(m.min_stable_frame_rate)} fps.",
+    else:
+        past = frames + 1
+        latency = (
+            f"**Latency** (at {cfg.frame_rate:g} fps): the sampled loop tolerates "
+            f"{1000 * m.delay_margin_s:.3g} ms of latency ({_frames(frames)} of "
+            f"{1000 / cfg.frame_rate:.3g} ms). With {_frames(past)} the equilibrium is unstable and "
+            f"the run is *{late.outcome}*"
+            + (
+                " (a sustained oscillation: its envelope neither grows nor decays)"
+                if late.outcome == "bounded"
+                else ""
+            )
+            + f", read from records up to {late.look_horizon:g} s"
+            + (
+                f"; within the {cal.settles_from.horizon:g} s horizon it looked settled"
+                if late.settling_time is not None and late.outcome != "converged"
+                else ""
+            )
+            + ". "
+            + (
+                f"The claim fails at the configured latency of {_frames(cfg.delay_frames)}."
+                if cfg.delay_frames > frames
+                else f"The claim holds at the configured latency of {_frames(cfg.delay_frames)}."
+            )
+            + f" Without latency the loop needs at least {_g(m.min_stable_frame_rate)} fps."
+        )
+    noise_only = meas.no_latency.outcome == "converged"
+    late_noise = meas.with_latency.outcome
+    limit = ": latency, not noise, is the limit" if noise_only and late_noise != "converged" else ""
+    bias = abs(mount.yaw_bias_per_degree_m)
+    out = [
+        latency,
         f"**Measurement**: {cfg.noise_px:g} px of noise alone (no latency) leaves a steady spread of "
         f"{_g(None if meas.steady_std_y_m is None else 1000 * meas.steady_std_y_m)} mm in y and "
         f"{_g(None if meas.steady_std_theta_rad is None else 1000 * meas.steady_std_theta_rad)} mrad "
         f"in theta (outcome {meas.no_latency.outcome}); with {_frames(meas.latency_frames)} of latency "
-        f"the noisy loop is {meas.with_latency.outcome}: latency, not noise, is the limit.",
+        f"the noisy loop is {late_noise}{limit}.",
         f"**Rendered images**: with {_frames(img.latency_frames)} of latency the loop on rendered "
-        f"pixels is {img.outcome.outcome} (records up to {img.outcome.look_horizon:g} s), as the "
-        f"ideal camera is ({img.ideal_outcome.outcome}); it follows the ideal loop to "
+        f"pixels is {img.outcome.outcome} (records up to {img.outcome.look_horizon:g} s; the ideal "
+        f"camera: {img.ideal_outcome.outcome}); it follows the ideal loop to "
         f"{_g(img.max_abs_diff_c)} in c over {img.frames} frames.",
         f"**Calibration**: locally stable for every kappa > 0, but the Lyapunov proof covers only "
-        f"kappa = 1; the run settles within {cal.settles_from.horizon:g} s for kappa from "
-        f"{_g(cal.settles_from.value)} (bisected; the grid says {_g(cal.settles_from.grid_value)}).",
-        f"**Mounting**: offset and tilt leave no bias; a yaw error leaves "
-        f"{100 * abs(mount.yaw_bias_per_degree_m):.3g} cm of lateral bias per degree, so the claim "
-        f"fails for yaw.",
-        f"**Saturation**: converges for omega_max down to {_g(sat.converges_from.value)} rad/s "
-        f"(bisected, records up to {_g(sat.converges_from.horizon)} s); settling within "
-        f"{_g(sat.settles_from.horizon)} s needs {_g(sat.settles_from.value)} rad/s, against an "
-        f"unsaturated peak of {sat.unsaturated_peak_omega:.3g} rad/s.",
+        f"kappa = 1; the run settles within {cal.settles_from.horizon:g} s for kappa "
+        f"{_margin_text(cal.settles_from)}.",
+        "**Mounting**: offset and tilt leave no bias; "
+        + (
+            f"a yaw error leaves {100 * bias:.3g} cm of lateral bias per degree, so the claim "
+            f"fails for yaw."
+            if bias > 1e-9
+            else "nor does a yaw error."
+        ),
+        f"**Saturation**: the loop converges for omega_max {_margin_text(sat.converges_from, 'rad/s')} "
+        f"(given records up to {get_default('outcome.max_look') * cal.settles_from.horizon:g} s); "
+        f"settling within {_g(sat.settles_from.horizon)} s needs omega_max "
+        f"{_margin_text(sat.settles_from, 'rad/s')}, against an unsaturated peak of "
+        f"{sat.unsaturated_peak_omega:.3g} rad/s.",
     ]
     return [f"- {line}" for line in out]
+
+
+def _margin_text(m, unit: str = "") -> str:
+    """A bisected margin in words, with the grid's figure (a :class:`..numeric.bisection.Margin`)."""
+    u = f" {unit}" if unit else ""
+    if m.value is None:
+        return "nowhere on the grid"
+    if m.bracket is None:
+        return f"down to {m.value:.3g}{u} at least (every grid point passes)"
+    return f"from {m.value:.3g}{u} (bisected; the grid says {m.grid_value:.3g})"
 
 
 def _frames(n: int) -> str:

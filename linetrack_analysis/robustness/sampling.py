@@ -277,6 +277,7 @@ def sampled_verdict(
     delay_frames: int = 0,
     *,
     camera: Camera | None = None,
+    omega_max: float | None = None,
     seed: int = 0,
     measure_factory: Callable[[], Callable] | None = None,
     max_look: float | None = None,
@@ -298,6 +299,8 @@ def sampled_verdict(
         Latency in frames.
     camera : Camera, optional
         Noise, quantisation and image size (default: ideal).
+    omega_max : float, optional
+        Saturation of the input.
     seed : int
         Noise seed.
     measure_factory : callable, optional

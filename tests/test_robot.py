@@ -1,0 +1,187 @@
+"""From the paper to a robot: a pixel camera, gains from targets, margins, and C code."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from linetrack_analysis.cli import main
+from linetrack_analysis.numeric import closed_loop, linearization, margins, simulation
+from linetrack_analysis.numeric.scenario import (
+    ScenarioError,
+    load_scenario,
+    paper_scenario,
+    scenario_from_dict,
+)
+from linetrack_analysis.robot import codegen, design
+from linetrack_analysis.robustness import sampling
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "linetrack_analysis/scenarios/example_robot.toml"
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    zeta=st.floats(0.2, 5.0),
+    wn=st.floats(0.05, 50.0),
+    f=st.floats(0.01, 2000.0),
+    h=st.floats(0.05, 5.0),
+    s=st.floats(0.05, 3.0),
+)
+def test_gains_for_give_the_asked_zeta_and_omega_n(zeta, wn, f, h, s):
+    k1, k2, k3 = design.gains_for(zeta, wn, f, h, s)
+    q = linearization.batch_linear_quantities(np.array([[k1, k2, k3, f, h, s]]))
+    assert math.isclose(float(q["omega_n"][0]), wn, rel_tol=1e-9)
+    assert math.isclose(float(q["zeta"][0]), zeta, rel_tol=1e-9)
+
+
+def test_a_sensor_gives_the_focal_length_in_pixels():
+    sc = load_scenario(EXAMPLE)
+    assert sc.sensor.resolution == (640, 480)
+    assert math.isclose(sc.f, 320 / math.tan(math.radians(30)), rel_tol=1e-12)
+    mm = scenario_from_dict(
+        {"sensor": {"resolution": [640, 480], "focal_mm": 4.0, "pixel_pitch_um": 3.0}}
+    )
+    assert math.isclose(mm.f, 4000 / 3, rel_tol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        ({"sensor": {"focal_px": 500.0}}, "sensor.resolution"),
+        (
+            {"sensor": {"resolution": [640, 480], "focal_px": 500.0, "latency_frames": "one"}},
+            "sensor.latency_frames",
+        ),
+        ({"sensor": {"resolution": [640, 480]}}, "sensor.focal_px"),
+        ({"sensor": {"resolution": [640, 480], "focal_px": 5.0}, "camera": {"f": 1.0}}, "camera.f"),
+        ({"design": {"zeta": 0.5, "settling_time": 3.0, "no_crossing": True}}, "design.zeta"),
+        ({"design": {"zeta": 1.0}}, "design.settling_time"),
+    ],
+)
+def test_bad_robot_keys_are_named(data, key):
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        scenario_from_dict(data)
+
+
+def test_bad_robot_input_exits_2_and_writes_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sensor]\nresolution = [640, 480]\nfocal_px = 500.0\nlatency_frames = "one"\n')
+    out = tmp_path / "out"
+    assert main(["design", "--scenario", str(bad), "--out", str(out)]) == 2
+    assert "sensor.latency_frames" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_the_image_rectangle_ends_a_run_that_loses_the_line():
+    sc = load_scenario(EXAMPLE)
+    inside = simulation.simulate(
+        scenario_from_dict({**_example_dict(), "initial": {"y": -0.05, "theta": -0.3}})
+    )
+    assert inside.status != "lost_line"
+    away = scenario_from_dict(
+        {
+            **_example_dict(),
+            "initial": {"y": 0.05, "theta": 0.6},
+            "gains": {"K1": 1.0, "K2": 3.33, "K3": 4e-6},
+        }
+    )
+    run = simulation.simulate(away)
+    assert run.t.size > 10  # it started in view
+    assert run.status == "lost_line" and run.t[-1] < sc.horizon
+    assert run.summary().outcome == "lost_line"
+    # the last recorded sample still has both points in the image; the next one does not
+    along, across, head = away.to_line_frame(run.x, run.y, run.theta)
+    assert simulation.field_of_view_end(away, along, across, head) == run.t.size
+
+
+def _example_dict():
+    from linetrack_analysis.inputs import load_toml
+
+    return load_toml(EXAMPLE, "example")
+
+
+def test_the_discrete_delay_margin_agrees_with_the_sampled_delay_study():
+    for k2 in (0.3, 1.0, 3.0):
+        sc = scenario_from_dict({"gains": {"K2": k2}})
+        m = margins.loop_margins(sc, 30.0).discrete
+        exact = sampling.max_stable_delay_seconds(sc, 30.0)
+        assert math.isclose(m.delay_margin_s, exact, rel_tol=0.03), (k2, m.delay_margin_s, exact)
+        assert math.isclose(m.delay_margin_frames, 30.0 * m.delay_margin_s)
+
+
+def test_continuous_margins_match_the_closed_loop_poles():
+    import control as ct
+
+    sc = paper_scenario()
+    loop = margins.loop_transfer(sc)
+    closed = ct.feedback(loop, 1)
+    poles = np.sort(np.real(ct.poles(closed)))
+    lin = np.sort(np.real(linearization.linearize(sc).eigenvalues))
+    np.testing.assert_allclose(poles, lin, rtol=1e-9)
+
+
+def test_the_example_robot_is_designed_and_verified(tmp_path, capsys):
+    out = tmp_path / "design"
+    assert main(["design", "--scenario", str(EXAMPLE), "--out", str(out), "--json"]) == 0
+    import json
+
+    res = json.loads(capsys.readouterr().out)
+    assert res["all_met"] and {"K1", "K2", "K3", "f", "h", "s", "frame_rate"} <= set(res)
+    designed = load_scenario(out / "designed.toml")
+    assert (designed.K2, designed.K3) == (res["K2"], res["K3"])
+    summary = simulation.simulate(designed).summary()
+    assert summary.outcome == "converged"
+    assert summary.settling_time <= designed.design.settling_time + 0.02
+    assert summary.peak.omega <= designed.design.omega_max * 1.001
+
+
+def test_unmeetable_targets_say_which_fails():
+    data = _example_dict()
+    data["design"] = {**data["design"], "settling_time": 1.0}
+    res = design.design(scenario_from_dict(data))
+    assert not res.all_met
+    assert "omega_max" in res.binding
+    failing = [r.target for r in res.rows if not r.met]
+    assert failing and failing[0].startswith("settling time")
+
+
+@pytest.mark.skipif(
+    shutil.which("gcc") is None, reason="gcc is a Debian package of environment.toml"
+)
+def test_the_generated_c_controller_matches_the_python_law(tmp_path):
+    sc = load_scenario(EXAMPLE)
+    files = codegen.write_controller(sc, tmp_path)
+    exe = tmp_path / "controller"
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-Wall",
+            "-Werror",
+            "-O2",
+            "-o",
+            str(exe),
+            *(str(f) for f in files if f.suffix == ".c"),
+            "-lm",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    rng = np.random.default_rng(7)
+    pts = rng.uniform([0, 0, 0, 0], [640, 480, 640, 480], size=(200, 4))
+    text = "\n".join(" ".join(f"{v:.17g}" for v in row) for row in pts) + "\n"
+    run = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    got = np.array([[float(v) for v in line.split()] for line in run.stdout.splitlines()])
+    cu, cv = sc.sensor.principal_point
+    for row, (a, b, c) in zip(pts, got, strict=True):
+        c1_, c3_ = closed_loop.observe(row[0] - cu, row[1] - cv, row[2] - cu, row[3] - cv)
+        w = closed_loop.control_law(c1_, c3_, sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s)
+        for mine, ref in ((a, c1_), (b, c3_), (c, w)):
+            assert math.isclose(mine, ref, rel_tol=1e-12, abs_tol=1e-12 * max(1.0, abs(ref)))
