@@ -212,8 +212,11 @@ def _print_summary(summary) -> None:
         f"from (y, theta) = ({ini.y:.6g} m, {ini.theta:.6g} rad) relative to the line: "
         f"(c1, c3) = ({ini.c1:.6g}, {ini.c3:.6g})"
     )
+    late = summary.outcome == "converged" and summary.settling_time is None
     print(
-        f"outcome: {summary.outcome}  (from records up to {summary.look_horizon:g} s; "
+        f"outcome: {summary.outcome}"
+        + (f", but only after the {fin.t:g} s record" if late else "")
+        + f"  (from records up to {summary.look_horizon:g} s; "
         f"tail growth rate {_g(summary.growth_rate, '.3g')} /s)"
     )
     print(

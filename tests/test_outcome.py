@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -86,8 +87,10 @@ def test_the_robot_that_drove_away_is_not_converged(tmp_path, capsys):
     path.write_text("[initial]\ny = -3.0\ntheta = -1.5\n")
     assert main(["simulate", "--scenario", str(path), "--out", str(tmp_path / "out")]) == 0
     out, err = capsys.readouterr()
-    assert "outcome: converged" not in out
-    assert "warning: the loop did not converge" in err
+    assert "outcome: converged  (" not in out  # not a plain "converged"
+    assert "warning: the loop did not" in err and "12.7 m from the line" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["converged"] is False and summary["settling_time"] is None
 
 
 def test_a_rotated_line_reports_the_pose_relative_to_it():

@@ -185,3 +185,48 @@ def test_the_generated_c_controller_matches_the_python_law(tmp_path):
         w = closed_loop.control_law(c1_, c3_, sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s)
         for mine, ref in ((a, c1_), (b, c3_), (c, w)):
             assert math.isclose(mine, ref, rel_tol=1e-12, abs_tol=1e-12 * max(1.0, abs(ref)))
+
+
+def test_a_sweep_on_a_sensor_counts_the_runs_that_lose_the_line():
+    from linetrack_analysis.numeric import sweep
+
+    robot = load_scenario(EXAMPLE)
+    grid = sweep.grid_from_dict(
+        {
+            "K1": {"values": [1.0]},
+            "K2": {"values": [3.33]},
+            "K3": {"values": [4e-6]},
+            "s": {"values": [robot.s]},
+            "initial": {"poses": [[0.05, 0.6], [-0.05, -0.3]]},
+            "integration": {"validate": 0},
+        }
+    )
+    res = sweep.run_sweep(grid, robot)
+    assert list(res.rows["outcome"]) == ["lost_line", "converged"]
+    assert res.summary().outcomes["lost_line"] == 1
+    # the same loop simulated in the world: it loses the line too, at about the same time
+    world = scenario_from_dict(
+        {
+            **_example_dict(),
+            "initial": {"y": 0.05, "theta": 0.6},
+            "gains": {"K1": 1.0, "K2": 3.33, "K3": 4e-6},
+        }
+    )
+    assert simulation.simulate(world).status == "lost_line"
+
+
+def test_image_points_of_the_coefficients_are_the_projection():
+    import sympy as sp
+
+    from linetrack_analysis.numeric import batch
+
+    fn = sp.lambdify(
+        sp.symbols("c1 c3 f h d", real=True), batch.image_points_of_coefficients(), "math"
+    )
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        yv, th = rng.uniform(-0.5, 0.5), rng.uniform(-1.2, 1.2)
+        f_, h_, d_ = rng.uniform(0.1, 600), rng.uniform(0.1, 2), rng.uniform(0.01, 1)
+        c1_, c3_ = closed_loop.coefficients_of_pose(yv, th, f_, h_)
+        want = closed_loop.measured_points(0.0, yv, th, d_, f_, h_)
+        np.testing.assert_allclose(fn(c1_, c3_, f_, h_, d_), want, rtol=1e-9, atol=1e-9 * f_)

@@ -129,11 +129,13 @@ def test_cli_simulate_writes_csv_json_figures(tmp_path, capsys):
     assert summary["status"] == "ok" and summary["converged"]
     with (out / "trajectory.csv").open() as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["t", "x", "y", "theta", "c1", "c3", "omega", "V"]
+    assert rows[0] == list(S.CSV_COLUMNS)
+    assert rows[0][-3:] == ["along", "offset", "heading"]  # the pose relative to the line too
     assert len(rows) == 2002
     assert math.isclose(float(rows[2][0]), 0.01)
     values = np.array(rows[1:], dtype=float)
     assert np.isfinite(values).all()
+    np.testing.assert_allclose(values[:, 9], values[:, 2], atol=1e-11)  # the paper's line is y = 0
     for name in ("fig4_coefficients.png", "path.png", "lyapunov_omega.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "nan" not in (out / "summary.json").read_text().lower()

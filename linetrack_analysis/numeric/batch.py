@@ -61,6 +61,7 @@ __all__ = [
     "STATUS",
     "BatchResult",
     "IntegrationSettings",
+    "image_points_of_coefficients",
     "simulate_batch",
 ]
 
@@ -94,14 +95,49 @@ _COL = {name: i for i, name in enumerate(METRIC_COLUMNS)}
 _I_STATUS, _I_NSTEPS, _I_NREJECT = _COL["status"], _COL["nsteps"], _COL["nreject"]
 _I_SETTLE, _I_FINAL_C1, _I_FINAL_C3 = _COL["settling_time"], _COL["final_c1"], _COL["final_c3"]
 _I_EXTREMA = np.array([_COL[name] for name in EXTREMA], dtype=np.int64)
-_OK, _TOO_MANY, _LEFT, _NON_FINITE = (BATCH_CODES.index(x) for x in (
-    Status.OK, Status.TOO_MANY_STEPS, Status.LEFT_DOMAIN, Status.NON_FINITE
+_OK, _TOO_MANY, _LEFT, _NON_FINITE, _LOST = (BATCH_CODES.index(x) for x in (
+    Status.OK, Status.TOO_MANY_STEPS, Status.LEFT_DOMAIN, Status.NON_FINITE, Status.LOST_LINE
 ))  # fmt: skip
 
 #: What one call of the kernel integrates with (a namedtuple: numba passes it as one argument).
 IntegrationSettings = collections.namedtuple(
-    "IntegrationSettings", ["t_end", "rtol", "atol", "band_fraction", "max_steps", "store"]
-)
+    "IntegrationSettings",
+    [
+        "t_end", "rtol", "atol", "band_fraction", "max_steps", "store",
+        "fov", "u_min", "u_max", "v_min", "v_max", "spacing",
+    ],
+)  # fmt: skip
+#: No image rectangle: ``(u_min, u_max, v_min, v_max, spacing)``, unused then.
+_NO_VIEW = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def image_points_of_coefficients() -> tuple[sp.Expr, ...]:
+    """The images ``(u1, v1, u2, v2)`` of the two floor points of Eq. (6) as functions of ``c1, c3`` (Eqs. 1-6).
+
+    The points lie ``d`` behind and ahead of the robot's foot on the line; the
+    pose is eliminated with Eqs. (3)-(4) (translation along the line changes
+    nothing), so a loop integrated in the image can tell when it loses the line.
+
+    Returns
+    -------
+    tuple of sympy.Expr
+        In ``c1, c3, f, h, d``.
+    """
+    from ..symbolic import kinematics
+    from ..symbolic.symbols import theta, x, y
+
+    px, py = sp.symbols("px py", real=True)
+    uv = geometry.project_floor_point(px, py)
+    th = kinematics.pose_from_image()[theta]
+    yc = geometry.lateral_offset_from_image()
+    return tuple(
+        sp.simplify(w.subs({x: 0, py: 0}).subs({px: sgn * _D}).subs({y: yc, theta: th}))
+        for sgn in (-1, 1)
+        for w in uv
+    )
+
+
+_D = sp.Symbol("d", positive=True)
 
 
 def _compiled(expr_tuple: tuple[sp.Expr, ...]):
@@ -124,6 +160,21 @@ def _kernel():
     jac_fn = _compiled((jac[0, 0], jac[0, 1], jac[1, 0], jac[1, 1]))
     omega_fn = _compiled((lyapunov.control_law(),))
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
+    points_fn = numba.njit(**JIT_OPTIONS)(
+        sp.lambdify((c1, c3, f, h, _D), image_points_of_coefficients(), "math", cse=True)
+    )
+
+    @numba.njit(**JIT_OPTIONS)
+    def in_view(ya, yb, p, cfg):
+        """Both points of Eq. (6) inside the image rectangle."""
+        pu1, pv1, pu2, pv2 = points_fn(ya, yb, p[3], p[4], cfg.spacing)
+        return (
+            cfg.u_min <= pu1 <= cfg.u_max
+            and cfg.u_min <= pu2 <= cfg.u_max
+            and cfg.v_min <= pv1 <= cfg.v_max
+            and cfg.v_min <= pv2 <= cfg.v_max
+        )
+
     step = rodas.make_rodas4_step(rhs_fn, jac_fn)
     sign = numba.njit(**JIT_OPTIONS)(_sign)
     c1_limit = 1.0 / math.tan(get_default("model.domain_margin"))  # a compile-time constant
@@ -209,6 +260,9 @@ def _kernel():
             traj[0, 1] = yb
             iout = 1
         status, nsteps, nrej = _OK, 0, 0
+        if cfg.fov and not in_view(ya, yb, p, cfg):
+            status = _LOST  # out of the image from the start: nothing to integrate
+            t = cfg.t_end
         outside = band > 0.0
         exit_t, exit_seg = -1.0, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         while t < cfg.t_end * (1 - _END_RTOL):
@@ -246,6 +300,9 @@ def _kernel():
             ya, yb, fa, fb = na, nb, nfa, nfb
             if abs(ya) > c1_limit:
                 status = _LEFT
+                break
+            if cfg.fov and not in_view(ya, yb, p, cfg):
+                status = _LOST
                 break
             hstep = hcur * rodas.accepted_step_ratio(err)
         settle = settling_time(band, outside, exit_t, exit_seg) if status == _OK else -1.0
@@ -317,6 +374,7 @@ def simulate_batch(
     settle_fraction: float | None = None,
     max_steps: int | None = None,
     threads: int | None = None,
+    view: tuple[float, float, float, float, float] | None = None,
 ) -> BatchResult:
     """Integrate N closed loops, Eqs. (11) + (14), with error control.
 
@@ -342,6 +400,10 @@ def simulate_batch(
         default ``batch.max_steps``.
     threads : int, optional
         Threads (default: all of numba's).
+    view : tuple of float, optional
+        ``(u_min, u_max, v_min, v_max, spacing)``: the image rectangle and the
+        points of Eq. (6); a loop that takes either point out of it (checked at
+        each accepted step) ends with ``lost_line``. Default: an unbounded image.
 
     Returns
     -------
@@ -394,6 +456,14 @@ def simulate_batch(
         band_fraction=float(cfg_values["band_fraction"]),
         max_steps=int(cfg_values["max_steps"]),
         store=store,
+        fov=view is not None,
+        **dict(
+            zip(
+                ("u_min", "u_max", "v_min", "v_max", "spacing"),
+                (float(v) for v in (view if view is not None else _NO_VIEW)),
+                strict=True,
+            )
+        ),
     )
     try:
         run(params, c0, cfg, kernel_out, traj, met)

@@ -315,7 +315,7 @@ class SimulationResult:
             settle_band=f"max(|c1|, |c3|) <= {sc.settle_fraction:g} * max(|c1(0)|, |c3(0)|) from "
             f"then on, read on the output samples (dt = {sc.dt:g} s)",
             settling_time=settle,
-            converged=verdict.outcome == Outcome.CONVERGED,
+            converged=verdict.outcome == Outcome.CONVERGED and settle is not None,
             peak=Peaks(
                 **{name: metrics.peak(z) for name, z in signals.items()},
                 omega=metrics.peak(self.omega),
@@ -452,7 +452,7 @@ class SimulationSummary(Record):
     settling_time : float or None
         Entry into the band for good; None if the record ends outside it.
     converged : bool
-        The outcome is ``converged``.
+        The outcome is ``converged`` and the run settled within the record.
     peak : Peaks
         Peaks of ``c1, c3, y, theta, omega`` over the output samples (pose
         relative to the line).

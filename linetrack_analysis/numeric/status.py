@@ -59,4 +59,5 @@ BATCH_CODES: tuple[Status, ...] = (
     Status.TOO_MANY_STEPS,
     Status.LEFT_DOMAIN,
     Status.NON_FINITE,
+    Status.LOST_LINE,
 )

@@ -754,6 +754,13 @@ def _nonlinear_metrics(
     }
 
 
+def _view(scenario: Scenario) -> tuple[float, float, float, float, float] | None:
+    """The sensor's image rectangle and the points' spacing, for the batch kernel (Eq. 6)."""
+    if scenario.sensor is None:
+        return None
+    return (*scenario.sensor.bounds, scenario.spacing)
+
+
 def _outcomes(status: np.ndarray, settle: np.ndarray) -> np.ndarray:
     """The outcome of each batch run (see :mod:`.outcome`; Eqs. 11 + 14, 12, 16).
 
@@ -768,6 +775,7 @@ def _outcomes(status: np.ndarray, settle: np.ndarray) -> np.ndarray:
     out[ok & np.isfinite(settle)] = str(Outcome.CONVERGED)
     out[ok & ~np.isfinite(settle)] = str(Outcome.BOUNDED)
     out[status == BATCH_CODES.index(Status.LEFT_DOMAIN)] = str(Outcome.LEFT_DOMAIN)
+    out[status == BATCH_CODES.index(Status.LOST_LINE)] = str(Outcome.LOST_LINE)
     return out.astype(str)
 
 
@@ -914,6 +922,7 @@ def run_sweep(
             rtol=grid.rtol,
             atol=grid.atol,
             settle_fraction=scenario.settle_fraction,
+            view=_view(scenario),
         )
         t_nl_s += time.perf_counter() - t0
         nl = _nonlinear_metrics(res, u_c0[sl], scenario)
@@ -1036,6 +1045,7 @@ def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]])
         rtol=grid.rtol,
         atol=grid.atol,
         settle_fraction=scenario.settle_fraction,
+        view=_view(scenario),
     )
     rows = {
         **_linear_metrics(params, c0, t_lin, scenario.settle_fraction),
