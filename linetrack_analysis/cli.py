@@ -389,7 +389,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     print(
         f"gains: K1 = {result.K1:.6g}, K2 = {result.K2:.6g}, K3 = {result.K3:.6g} (only K2/K1 and "
         f"K3/K1 matter), for f = {result.f:.6g}, h = {result.h:.6g} m, s = {result.s:.6g} m/s; "
-        f"a = f s / h = {result.a:.6g} /s"
+        f"a = f s / h = {result.a:.6g} {'px/s' if scenario.sensor is not None else 'm/s'} "
+        f"(the image's speed per radian of heading)"
     )
     print(
         f"linearised loop: zeta = {result.zeta:.4g}, omega_n = {result.omega_n:.4g} rad/s; "

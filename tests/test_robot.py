@@ -96,9 +96,26 @@ def test_the_image_rectangle_ends_a_run_that_loses_the_line():
     assert run.t.size > 10  # it started in view
     assert run.status == "lost_line" and run.t[-1] < sc.horizon
     assert run.summary().outcome == "lost_line"
-    # the last recorded sample still has both points in the image; the next one does not
-    along, across, head = away.to_line_frame(run.x, run.y, run.theta)
-    assert simulation.field_of_view_end(away, along, across, head) == run.t.size
+    # with a larger sensor (same focal length) the same loop keeps the line: the rectangle did it
+    data = _example_dict()
+    data["sensor"] = {
+        **data["sensor"],
+        "resolution": [6400, 4800],
+        "fov_deg": 2 * math.degrees(math.atan(3200 / away.f)),
+    }
+    big = scenario_from_dict(
+        {**data, "initial": {"y": 0.05, "theta": 0.6}, "gains": {"K1": 1.0, "K2": 3.33, "K3": 4e-6}}
+    )
+    assert math.isclose(big.f, away.f, rel_tol=1e-12)
+    longer = simulation.simulate(big)
+    assert longer.t.size > run.t.size
+    # the first sample past the record has a point outside the small image
+    nxt = run.t.size
+    along, across, head = big.to_line_frame(longer.x[nxt], longer.y[nxt], longer.theta[nxt])
+    u1_, v1_, u2_, v2_ = closed_loop.measured_points(
+        along, across, head, away.spacing, away.f, away.h
+    )
+    assert not (away.sensor.in_view(u1_, v1_) and away.sensor.in_view(u2_, v2_))
 
 
 def _example_dict():
@@ -156,7 +173,11 @@ def test_unmeetable_targets_say_which_fails():
     shutil.which("gcc") is None, reason="gcc is a Debian package of environment.toml"
 )
 def test_the_generated_c_controller_matches_the_python_law(tmp_path):
-    sc = load_scenario(EXAMPLE)
+    import dataclasses
+
+    robot = load_scenario(EXAMPLE)
+    gains = design.gains_for(1.0, 1.664, robot.f, robot.h, robot.s)  # the designed loop
+    sc = dataclasses.replace(robot, K1=gains[0], K2=gains[1], K3=gains[2])
     files = codegen.write_controller(sc, tmp_path)
     exe = tmp_path / "controller"
     subprocess.run(
@@ -230,3 +251,16 @@ def test_image_points_of_the_coefficients_are_the_projection():
         c1_, c3_ = closed_loop.coefficients_of_pose(yv, th, f_, h_)
         want = closed_loop.measured_points(0.0, yv, th, d_, f_, h_)
         np.testing.assert_allclose(fn(c1_, c3_, f_, h_, d_), want, rtol=1e-9, atol=1e-9 * f_)
+
+
+def test_the_sampled_gain_margin_is_where_the_loop_goes_unstable():
+    import control as ct
+
+    robot = load_scenario(EXAMPLE)
+    k = design.gains_for(1.0, 1.664, robot.f, robot.h, robot.s)
+    sc = scenario_from_dict({**_example_dict(), "gains": {"K1": k[0], "K2": k[1], "K3": k[2]}})
+    gm = margins.loop_margins(sc, 30.0).discrete.gain_margin
+    loop = margins.loop_transfer(sc, 30.0)
+    for factor, stable in ((0.99, True), (1.01, False)):
+        closed = ct.feedback(factor * gm * loop, 1)
+        assert (np.max(np.abs(ct.poles(closed))) < 1) == stable

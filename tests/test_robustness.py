@@ -227,8 +227,12 @@ def test_lowest_frame_rate_brackets_stability():
 def test_saturation_margin():
     cfg = config.config_from_dict({"omega_max": [0.05, 1.0, 4]})
     res = saturation.saturation_analysis(SC, cfg)
-    conv = [r.run.converged for r in res.rows]
-    assert conv[-1] and not conv[0]
+    settled = [r.run.settled_in_horizon for r in res.rows]
+    assert settled[-1] and not settled[0]  # within the 20 s horizon, the tight limit is too slow
+    # given a longer look it converges all the same: the horizon-free margin is the grid's end
+    assert all(r.run.converged for r in res.rows) and res.converges_from.bracket is None
+    lo, hi = res.settles_from.bracket
+    assert lo < res.settles_from.value <= hi < res.settles_from.grid_value * (1 + 1e-12)
 
 
 def test_image_loop_tracks_the_ideal_loop():

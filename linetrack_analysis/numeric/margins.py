@@ -40,8 +40,9 @@ class Margins(Record):
     Attributes
     ----------
     gain_margin : float or None
-        Factor by which the loop gain can grow; None when infinite (the
-        phase never reaches -180 deg above the static range).
+        Factor by which the loop gain can grow before the loop is unstable
+        (the smallest over the phase crossovers above the static range,
+        the Nyquist frequency included); None when infinite.
     phase_margin_deg : float or None
         Phase margin [deg]; None without a gain crossover.
     gain_crossover : float or None
@@ -110,13 +111,23 @@ def _margins(loop, frame_rate: float | None) -> Margins:
 
     # the plant's two integrators make the phase -180 deg as omega -> 0: not a margin, so
     # phase crossovers below a thousandth of the gain crossover are ignored
-    _, _, _, _, wgc, _ = ct.stability_margins(loop)
+    _, pm, _, _, wgc, _ = ct.stability_margins(loop)
     low = 1e-3 * float(wgc) if np.isfinite(wgc) else 0.0
-    gm, pm, _, _, wgc, _ = ct.stability_margins(loop, epsw=low)
+    gms, _, _, wpcs, _, _ = ct.stability_margins(loop, returnall=True)
+    candidates = [
+        float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True) if w > low
+    ]
+    if (
+        loop.isdtime()
+    ):  # python-control's polynomial method misses a crossing at the Nyquist frequency
+        at_nyquist = complex(loop(-1.0))
+        if at_nyquist.real < 0 and abs(at_nyquist.imag) <= 1e-9 * abs(at_nyquist):
+            candidates.append(1.0 / abs(at_nyquist))
+    upper = [g for g in candidates if g > 1.0 and np.isfinite(g)]
     why = {}
-    gain = float(gm) if np.isfinite(gm) and gm > 0 else None
+    gain = min(upper) if upper else None
     if gain is None:
-        why["gain_margin"] = "infinite: the phase does not reach -180 deg above the static range"
+        why["gain_margin"] = "infinite: no phase crossover of -180 deg limits the loop gain"
     phase = float(pm) if np.isfinite(pm) and np.isfinite(wgc) else None
     cross = float(wgc) if phase is not None else None
     delay = math.radians(phase) / cross if phase is not None and cross > 0 else None

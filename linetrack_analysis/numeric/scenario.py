@@ -457,19 +457,15 @@ def _sensor(data: dict[str, Any]) -> Sensor | None:
     if not v:
         return None
     if "resolution" not in v:
-        raise ScenarioError(
-            f"sensor = {data['sensor']!r}: needs sensor.resolution = [width, height]"
-        )
+        raise ScenarioError("[sensor]: needs sensor.resolution = [width, height]")
     given = [k for k in ("focal_px", "focal_mm", "fov_deg") if k in v]
     if len(given) != 1:
         raise ScenarioError(
-            f"sensor = {data['sensor']!r}: give exactly one of sensor.focal_px, sensor.focal_mm "
-            f"(with sensor.pixel_pitch_um) or sensor.fov_deg"
+            f"[sensor]: give exactly one of sensor.focal_px, sensor.focal_mm (with "
+            f"sensor.pixel_pitch_um) or sensor.fov_deg (given: {', '.join(given) or 'none'})"
         )
     if ("focal_mm" in v) != ("pixel_pitch_um" in v):
-        raise ScenarioError(
-            f"sensor = {data['sensor']!r}: sensor.focal_mm and sensor.pixel_pitch_um go together"
-        )
+        raise ScenarioError("[sensor]: sensor.focal_mm and sensor.pixel_pitch_um go together")
     for key in ("focal_px", "focal_mm", "pixel_pitch_um", "frame_rate"):
         if key in v and v[key] <= 0:
             raise ScenarioError(f"sensor.{key} = {v[key]!r}: must be > 0")
@@ -505,7 +501,7 @@ def _design(data: dict[str, Any]) -> DesignTargets | None:
         return None
     for key in ("zeta", "settling_time"):
         if key not in v:
-            raise ScenarioError(f"design = {data['design']!r}: needs design.{key}")
+            raise ScenarioError(f"[design]: needs design.{key}")
     for key in ("zeta", "settling_time", "omega_max"):
         if key in v and v[key] <= 0:
             raise ScenarioError(f"design.{key} = {v[key]!r}: must be > 0")

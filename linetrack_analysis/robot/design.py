@@ -370,6 +370,26 @@ def _verdict(designed, base, t: DesignTargets, runs, poses, fps, latency, zeta, 
                 all(o == "converged" for o in outs),
             )
         )
+    sensor = designed.sensor
+    if fps is not None and sensor is not None:
+        cam = Camera(noise_px=sensor.noise_px, pixel_size=1.0, resolution=sensor.resolution)
+        outs, spread = [], []
+        for p in poses:
+            run, v = sampling.sampled_verdict(
+                _at(base, zeta, wn, p), fps, latency, camera=cam, omega_max=t.omega_max
+            )
+            outs.append(str(v.outcome))
+            tail = run.t >= run.t[-1] / 2 if run.frames else np.zeros(0, dtype=bool)
+            spread.append(float(run.q[tail, 1].std()) if tail.any() else float("nan"))
+        rows.append(
+            VerdictRow(
+                f"the sampled loop on the sensor ({sensor.noise_px:g} px noise, its image edges, "
+                f"omega_max)",
+                "no loss of the line, no growth",
+                ", ".join(outs) + f"; steady spread of y {1000 * max(spread):.3g} mm",
+                all(o in ("converged", "bounded") for o in outs),
+            )
+        )
     if t.omega_max is not None:
         peak = max(r.peak_omega for r in runs)
         rows.append(
