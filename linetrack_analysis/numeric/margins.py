@@ -22,6 +22,7 @@ Examples
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,9 +112,11 @@ def _margins(loop, frame_rate: float | None) -> Margins:
 
     # the plant's two integrators make the phase -180 deg as omega -> 0: not a margin, so
     # phase crossovers below a thousandth of the gain crossover are ignored
-    _, pm, _, _, wgc, _ = ct.stability_margins(loop)
+    with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)  # s = 0: a loop without gain crossover
+        _, pm, _, _, wgc, _ = ct.stability_margins(loop)
+        gms, _, _, wpcs, _, _ = ct.stability_margins(loop, returnall=True)
     low = 1e-3 * float(wgc) if np.isfinite(wgc) else 0.0
-    gms, _, _, wpcs, _, _ = ct.stability_margins(loop, returnall=True)
     candidates = [
         float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True) if w > low
     ]
