@@ -61,6 +61,17 @@ def test_every_number_of_the_findings_is_printed_by_a_chapter():
     assert not missing, f"numbers in the README that no chapter prints: {missing}"
 
 
+def _printed(args: list[str]) -> str:
+    """What ``linetrack ARGS`` prints on stdout, less its "wrote ..." lines."""
+    run = subprocess.run(
+        [sys.executable, "-m", "linetrack_analysis.cli", *args],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return "\n".join(line for line in run.stdout.splitlines() if not line.startswith("wrote"))
+
+
 def test_the_outcome_table_is_the_definitions():
     rows = {}
     for line in _section("Outcomes").splitlines():
@@ -75,22 +86,15 @@ def test_the_worked_example_prints_what_the_readme_says(tmp_path):
     shown = example.split("```text\n", 1)[1].split("```", 1)[0].strip("\n")
     toml = example.split("```toml\n", 1)[1].split("```", 1)[0]
     assert toml in (ROOT / "docs" / "examples" / "small_robot.toml").read_text(encoding="utf-8")
-    run = subprocess.run(
+    printed = _printed(
         [
-            sys.executable,
-            "-m",
-            "linetrack_analysis.cli",
             "simulate",
             "--scenario",
             str(ROOT / "docs" / "examples" / "small_robot.toml"),
             "--out",
             str(tmp_path / "out"),
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
+        ]
     )
-    printed = "\n".join(line for line in run.stdout.splitlines() if not line.startswith("wrote"))
     assert printed == shown
 
 
@@ -103,22 +107,15 @@ def test_the_readme_stands_on_its_own():
 def test_the_robot_example_prints_what_the_readme_says(tmp_path):
     section = _section("From the paper to your robot")
     shown = section.split("```text\n", 1)[1].split("```", 1)[0].strip("\n")
-    run = subprocess.run(
+    printed = _printed(
         [
-            sys.executable,
-            "-m",
-            "linetrack_analysis.cli",
             "design",
             "--scenario",
             str(ROOT / "linetrack_analysis" / "scenarios" / "example_robot.toml"),
             "--out",
             str(tmp_path / "design"),
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
+        ]
     )
-    printed = "\n".join(line for line in run.stdout.splitlines() if not line.startswith("wrote"))
     assert printed == shown
 
 

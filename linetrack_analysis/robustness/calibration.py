@@ -18,14 +18,13 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..numeric import metrics
 from ..numeric.bisection import Margin, refine_margin
 from ..numeric.scenario import Scenario
 from ..records import Record
 from ..symbolic import kinematics, lyapunov
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 from .config import RobustnessConfig, space
-from .continuous import LoopFigures, continuous_verdict, loop_figures, run_continuous
+from .continuous import LoopFigures, continuous_verdict, loop_figures, settles_within_horizon
 
 __all__ = [
     "CalibrationRow",
@@ -182,10 +181,7 @@ def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStud
         return float(np.linalg.eigvals(np.array(A_of_kappa(k), dtype=float)).real.max())
 
     def settles(k: float) -> bool:
-        run = run_continuous(sc, kappa=k)
-        return run.status == "ok" and (
-            metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
-        )
+        return settles_within_horizon(sc, kappa=k)
 
     rows = []
     for k in space(cfg.kappa, log=True):

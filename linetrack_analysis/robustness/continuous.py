@@ -21,7 +21,14 @@ from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
 
-__all__ = ["ContinuousRun", "LoopFigures", "continuous_verdict", "loop_figures", "run_continuous"]
+__all__ = [
+    "ContinuousRun",
+    "LoopFigures",
+    "continuous_verdict",
+    "loop_figures",
+    "run_continuous",
+    "settles_within_horizon",
+]
 
 
 @dataclass(frozen=True)
@@ -75,6 +82,29 @@ def run_continuous(
         get_default("robustness.atol"),
     )
     return ContinuousRun(t=t[: traj.shape[1]], c=traj, status=status)
+
+
+def settles_within_horizon(
+    sc: Scenario, *, kappa: float = 1.0, omega_max: float | None = None
+) -> bool:
+    """Whether the perturbed loop (Eqs. 11 + 14) enters the band for good within the horizon.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop, its horizon and settling band.
+    kappa, omega_max : float
+        As in :func:`run_continuous`.
+
+    Returns
+    -------
+    bool
+        The run reached its end and settled.
+    """
+    run = run_continuous(sc, kappa=kappa, omega_max=omega_max)
+    return run.status == Status.OK and (
+        metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
+    )
 
 
 def continuous_verdict(

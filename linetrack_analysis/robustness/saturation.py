@@ -12,12 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..defaults import get_default
-from ..numeric import metrics, simulation
+from ..numeric import simulation
 from ..numeric.bisection import Margin, refine_margin
 from ..numeric.scenario import Scenario
 from ..records import Record
 from .config import RobustnessConfig, space
-from .continuous import LoopFigures, continuous_verdict, loop_figures, run_continuous
+from .continuous import LoopFigures, continuous_verdict, loop_figures, settles_within_horizon
 
 __all__ = ["SaturationRow", "SaturationStudy", "saturation_analysis"]
 
@@ -116,10 +116,7 @@ def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
         return continuous_verdict(sc, omega_max=w)[1].outcome == "converged"
 
     def settles(w: float) -> bool:
-        run = run_continuous(sc, omega_max=w)
-        return run.status == "ok" and (
-            metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
-        )
+        return settles_within_horizon(sc, omega_max=w)
 
     look = get_default("outcome.max_look") * sc.horizon
     return SaturationStudy(
