@@ -356,8 +356,8 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
                 "run (CVODES), with the settling band.*"
             )
         )
-    nb.cells.append(nbformat.v4.new_raw_cell("\\clearpage\n\\tableofcontents\n\\clearpage"))
-    nb.cells[-1].metadata["raw_mimetype"] = "text/latex"
+    # raw LaTeX in Markdown goes through pandoc untouched (a raw cell would be hidden with the code)
+    nb.cells.append(nbformat.v4.new_markdown_cell("\\clearpage\n\\tableofcontents\n\\clearpage"))
     return nb
 
 
