@@ -436,6 +436,103 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
     return 0
 
 
+def _direction_scenario(path: str | None):
+    if path is not None:
+        return _scenario(path)
+    from importlib import resources
+
+    packaged = resources.files("linetrack_analysis").joinpath("scenarios/direction.toml")
+    with resources.as_file(packaged) as p:
+        return _scenario(str(p))
+
+
+def _run_direction(scenario):
+    from tqdm import tqdm
+
+    from .direction.study import DirectionError, run_direction
+
+    with tqdm(total=1, unit="run", file=sys.stderr, disable=None, desc="direction maps") as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        try:
+            return run_direction(scenario, progress=progress)
+        except DirectionError as exc:
+            raise InputError(f"scenario: {exc}") from None
+
+
+def _write_direction(study, out: Path) -> list[Path]:
+    from .direction.study import write_maps_csv
+    from .publish.direction_plots import direction_figures
+
+    return _write_outputs(
+        out,
+        {"direction.json": study},
+        direction_figures(study),
+        [("direction_maps.csv", lambda path: write_maps_csv(study, path))],
+    )
+
+
+def _cmd_direction(args: argparse.Namespace) -> int:
+    scenario = _direction_scenario(args.scenario)
+    out = _out_dir(args.out)
+    study = _run_direction(scenario)
+    paths = _write_direction(study, out)
+    if args.json:
+        print(_dumps(study))
+        return 0
+    lim = study.limits
+    print(
+        f"scenario: {study.scenario}; limits {lim['y_min_effective']:.4g} < y < "
+        f"{lim['y_max_effective']:.4g} m, |omega| <= {lim['omega_max']:.4g} rad/s, "
+        f"R = {lim['turning_radius']:.4g} m"
+    )
+    print(
+        f"feasible set: {100 * study.feasible_fraction:.2f} % of {study.grid['poses']} initial poses; "
+        f"U-turn possible: {'yes' if study.u_turn_possible else 'no'}; "
+        f"ours' guarantee (each limit > 2R from the line): {'yes' if study.ours_guarantee else 'no'}"
+    )
+    failed = [p["name"] for p in study.proofs if not p["ok"]]
+    print(
+        f"proofs: {len(study.proofs) - len(failed)} of {len(study.proofs)} confirmed by sympy"
+        + (f"; NOT confirmed: {', '.join(failed)}" if failed else "")
+    )
+    print(
+        f"{'controller':<10} {'converged':>10} {'violations':>10} {'median t':>9} {'worst t':>8} {'peak |w|':>9}"
+    )
+    for r in study.controllers:
+        med = "-" if r.median_settling_time is None else f"{r.median_settling_time:.2f}"
+        worst = "-" if r.worst_settling_time is None else f"{r.worst_settling_time:.2f}"
+        print(
+            f"{r.name:<10} {100 * r.converged_fraction:>9.2f}% {r.violations:>10d} {med:>9} {worst:>8} {r.peak_omega:>9.3g}"
+        )
+    nz = study.noise
+    print(
+        f"camera loop: noise {nz['noise']:g} per image coordinate, {nz['frame_rate']:g} fps, "
+        f"{nz['latency_frames']} frame(s) late; ours keeps {nz['ours_margin']:.3g} m inside the limits"
+    )
+    print(
+        f"{'controller':<10} {'in band':>9} {'violations':>10} {'inside margin':>13} {'sign changes':>12} {'worst run':>9}"
+    )
+    for r in study.noisy:
+        print(
+            f"{r.name:<10} {100 * r.in_band_fraction:>8.2f}% {r.violations:>10d} "
+            f"{r.violations_inside_margin:>13d} {r.sign_changes:>12d} {r.worst_sign_changes:>9d}"
+        )
+    ref = study.reference
+    if ref["median_ratio"] is not None:
+        print(
+            f"least time (CasADi/IPOPT) on {ref['solved']} of {ref['poses']} sample poses: ours takes "
+            f"{ref['median_ratio']:.3g}x it (median), {ref['worst_ratio']:.3g}x (worst)"
+        )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
 def _robustness_with_progress(scenario, cfg):
     from tqdm import tqdm
 
@@ -613,6 +710,19 @@ def build_parser() -> argparse.ArgumentParser:
         "linetrack codegen --scenario runs/design/designed.toml --out runs/c",
         _cmd_codegen,
         "reports/codegen",
+    )
+    command(
+        "direction",
+        "Section VII, problem 1: a directed line",
+        "A directed (two-coloured) line from every heading, with lateral limits and an actuator "
+        "limit: the feasible set, sympy proofs, maps of the paper's law, Samson's, the guiding "
+        "vector field, a barrier Lyapunov law and ours over the initial poses, with noise and "
+        "latency, against a minimum-time reference; write direction.json, direction_maps.csv and "
+        "the figures. Default scenario: the packaged direction.toml.",
+        "linetrack direction --scenario my_corridor.toml --out runs/direction",
+        _cmd_direction,
+        "reports/direction",
+        "print the study as JSON",
     )
     report = subcommand(
         "report",

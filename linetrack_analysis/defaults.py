@@ -74,6 +74,16 @@ DEFAULTS: dict[str, Any] = {
     "sweep.linear_samples": 2001,
     "sweep.validation_samples": 401,
     "sweep.validation_seed": 20261214,
+    # -- the directed-line study (Section VII, problem 1; direction.*): the settling band is this
+    #    fraction of the nearer limit and this heading; lanes per kernel call; the DOP853
+    #    reference of the RK4 maps; a limit counts as crossed beyond this depth (integration error)
+    "direction.settle_fraction": 0.02,
+    "direction.settle_heading_deg": 2.0,
+    "direction.chunk": 20_000,
+    "direction.reference_rtol": 1e-10,
+    "direction.reference_atol": 1e-12,
+    "direction.violation_tol": 1e-5,
+    "direction.validate": 40,
     # -- robustness studies: CVODES tolerances of their continuous loops
     "robustness.rtol": 1e-9,
     "robustness.atol": 1e-11,

@@ -18,6 +18,7 @@ ALLOWED = {
     "paper": {"symbolic"},
     "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
     "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
+    "direction": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
     "robot": {
         "symbolic",
         "numeric",
@@ -33,6 +34,7 @@ ALLOWED = {
         "paper",
         "numeric",
         "robustness",
+        "direction",
         "defaults",
         "records",
         "files",

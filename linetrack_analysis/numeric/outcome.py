@@ -58,7 +58,17 @@ from ..defaults import get_default
 from ..records import Record
 from .status import Status
 
-__all__ = ["OUTCOME_DEFINITIONS", "Outcome", "Verdict", "classify", "look_longer", "outcome_of"]
+__all__ = [
+    "OUTCOME_DEFINITIONS",
+    "Outcome",
+    "Verdict",
+    "classify",
+    "classify_peaks",
+    "classify_peaks_batch",
+    "look_longer",
+    "outcome_of",
+    "unsettled_batch",
+]
 
 
 class Outcome(StrEnum):
@@ -182,18 +192,128 @@ def classify(
     parts = np.array_split(tail, windows)
     peaks = np.array([amp[p].max() for p in parts])
     centres = np.array([t[p].mean() for p in parts])
+    return classify_peaks(centres, peaks, band, span, linear_stable=linear_stable)
+
+
+def classify_peaks(
+    centres: np.ndarray,
+    peaks: np.ndarray,
+    band: float,
+    span: float,
+    *,
+    linear_stable: bool | None = None,
+) -> Verdict:
+    """Classify a run from the peaks of its tail's windows: the rule of :func:`classify` (Eq. 15).
+
+    For a simulator that records the windows' peaks as it goes instead of the
+    whole record (the batch maps of Section VII); :func:`classify` reads the
+    same peaks off a record.
+
+    Parameters
+    ----------
+    centres : numpy.ndarray
+        ``(windows,)`` the windows' mid times.
+    peaks : numpy.ndarray
+        ``(windows,)`` the largest amplitude in each window.
+    band : float
+        The settling band (absolute).
+    span : float
+        The record's length [s].
+    linear_stable : bool, optional
+        Whether the linearised loop is stable; False forbids ``converged``.
+
+    Returns
+    -------
+    Verdict
+        The outcome, the tail's growth rate and the record's length.
+    """
+    outcomes, slopes = classify_peaks_batch(
+        np.asarray(centres, dtype=float)[None, :],
+        np.asarray(peaks, dtype=float)[None, :],
+        band,
+        linear_stable=linear_stable,
+    )
+    slope = None if not np.isfinite(slopes[0]) else float(slopes[0])
+    return Verdict(Outcome(outcomes[0]), slope, span)
+
+
+def classify_peaks_batch(
+    centres: np.ndarray,
+    peaks: np.ndarray,
+    band: float | np.ndarray,
+    *,
+    linear_stable: bool | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rule of :func:`classify` on many runs at once, from their tails' window peaks (Eq. 15).
+
+    Parameters
+    ----------
+    centres : numpy.ndarray
+        ``(n, windows)`` the windows' mid times of each run.
+    peaks : numpy.ndarray
+        ``(n, windows)`` the largest amplitude in each window.
+    band : float or numpy.ndarray
+        The settling band (absolute), one or one per run.
+    linear_stable : bool, optional
+        Whether the linearised loops are stable; False forbids ``converged``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(outcomes, growth_rates)``: outcome names (``converged``,
+        ``bounded``, ``diverging``) and the tails' log-linear growth rates
+        [1/s] (NaN where a peak is not finite; such runs are ``bounded``).
+    """
+    centres = np.asarray(centres, dtype=float)
+    peaks = np.asarray(peaks, dtype=float)
+    _, windows = peaks.shape
+    finite = np.all(np.isfinite(peaks), axis=1)
     floor = np.finfo(float).tiny
-    slope = float(np.polyfit(centres, np.log(np.maximum(peaks, floor)), 1)[0])
-    growth = math.exp(min(700.0, slope * float(centres[-1] - centres[0])))
+    logs = np.log(np.maximum(np.where(np.isfinite(peaks), peaks, 1.0), floor))
+    tc = centres - centres.mean(axis=1, keepdims=True)
+    slope = (tc * (logs - logs.mean(axis=1, keepdims=True))).sum(axis=1) / (tc**2).sum(axis=1)
+    growth = np.exp(np.minimum(700.0, slope * (centres[:, -1] - centres[:, 0])))
     factor = get_default("outcome.growth_factor")
-    still = peaks[-1] >= peaks[-2] * factor ** (1.0 / (windows - 1))  # growing to the very end
-    if growth >= factor and still and peaks[-1] >= peaks.max():
-        outcome = Outcome.DIVERGING
-    elif peaks[-1] <= band and growth <= _FLAT and linear_stable is not False:
-        outcome = Outcome.CONVERGED  # decaying, or flat at a numerical floor inside the band
-    else:
-        outcome = Outcome.BOUNDED
-    return Verdict(outcome, slope, span)
+    still = peaks[:, -1] >= peaks[:, -2] * factor ** (1.0 / (windows - 1))
+    diverging = (growth >= factor) & still & (peaks[:, -1] >= peaks.max(axis=1)) & finite
+    converged = (
+        ~diverging
+        & (peaks[:, -1] <= band)
+        & (growth <= _FLAT)
+        & finite
+        & (linear_stable is not False)
+    )
+    out = np.where(
+        diverging, Outcome.DIVERGING.value, np.where(converged, Outcome.CONVERGED.value, "bounded")
+    )
+    return out.astype(object), np.where(finite, slope, np.nan)
+
+
+def unsettled_batch(outcomes: np.ndarray, growth_rates: np.ndarray, spans) -> np.ndarray:
+    """Which runs have not met their fate and need a longer look: the rule of :func:`look_longer`.
+
+    A diverging run, or a bounded one whose tail is still decaying (Eq. 15's
+    argument needs the whole tail, not a window that ends early).
+
+    Parameters
+    ----------
+    outcomes : numpy.ndarray
+        Outcome names (from :func:`classify_peaks_batch`).
+    growth_rates : numpy.ndarray
+        The tails' growth rates [1/s].
+    spans : float or numpy.ndarray
+        The records' lengths [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` bool.
+    """
+    outcomes = np.asarray(outcomes, dtype=object)
+    rate = np.nan_to_num(np.asarray(growth_rates, dtype=float), nan=0.0)
+    tail = get_default("outcome.tail_fraction") * np.asarray(spans, dtype=float)
+    decaying = np.exp(np.minimum(700.0, rate * tail)) < 1 / _FLAT
+    return (outcomes == Outcome.DIVERGING.value) | ((outcomes == Outcome.BOUNDED.value) & decaying)
 
 
 def _unsettled(v: Verdict) -> bool:

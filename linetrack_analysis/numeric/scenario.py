@@ -29,9 +29,12 @@ import numpy as np
 from ..limits import RANGES, check_range
 
 __all__ = [
+    "DIRECTION_DEFAULTS",
     "OPTIONAL_SCHEMA",
     "SCHEMA",
     "DesignTargets",
+    "DirectionSettings",
+    "Limits",
     "Scenario",
     "ScenarioError",
     "ScenarioWarning",
@@ -119,6 +122,61 @@ OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
             "initial poses [y, theta] relative to the line to verify from",
         ),
     },
+    "limits": {
+        "y_min": ("num", "m", "lower lateral limit relative to the line, < 0"),
+        "y_max": ("num", "m", "upper lateral limit relative to the line, > 0"),
+        "omega_max": ("num", "rad/s", "the actuator's limit on |omega|, > 0"),
+    },
+    "direction": {
+        "samson_k2": ("num", "1/m^2", "Samson's law: gain of y^2/2 in V, > 0"),
+        "samson_k3": ("num", "1/m", "Samson's law: heading damping per metre travelled, > 0"),
+        "gvf_ke": ("num", "1/m", "vector field: course slope, theta_d = -atan(k_e y), > 0"),
+        "gvf_kd": ("num", "1/s", "vector field: heading-error gain, > 0"),
+        "blf_k": ("num", "1/m", "barrier law: gain of the log barrier in V, > 0"),
+        "blf_kh": ("num", "1/s", "barrier law: heading damping, > 0"),
+        "ours_ke": ("num", "1/m", "ours: course slope, > 0"),
+        "ours_kd": ("num", "1/s", "ours: heading-error gain, > 0"),
+        "ours_alpha": (
+            "num",
+            "1/s",
+            "ours: decay rate allowed to the barrier, dh/dt >= -alpha h, > 0",
+        ),
+        "margin": ("num", "m", "ours: the filter keeps this far inside each limit, >= 0"),
+        "n_y": ("int", "", "initial offsets across the limits in the maps, >= 2"),
+        "n_theta": ("int", "", "initial headings in (-pi, pi] in the maps, >= 4"),
+        "horizon": ("num", "s", "length of each run of the maps before any longer look, > 0"),
+        "dt": ("num", "s", "the maps' RK4 step, > 0"),
+        "noise": ("num", "image units", "std of each image coordinate of the two points, >= 0"),
+        "frame_rate": ("num", "1/s", "frames per second of the noisy, delayed loop, > 0"),
+        "latency_frames": ("int", "frames", "latency of the noisy loop, >= 0"),
+        "seed": ("int", "", "seed of the noise"),
+        "mpc_n_y": ("int", "", "offsets of the predictive reference's sample, >= 1"),
+        "mpc_n_theta": ("int", "", "headings of the predictive reference's sample, >= 1"),
+    },
+}
+
+#: The values of ``[direction]`` that a scenario leaves out (``linetrack direction``).
+DIRECTION_DEFAULTS: dict[str, float | int] = {
+    "samson_k2": 2.0,
+    "samson_k3": 2.0,
+    "gvf_ke": 1.25,
+    "gvf_kd": 0.625,
+    "blf_k": 1.0,
+    "blf_kh": 0.75,
+    "ours_ke": 1.25,
+    "ours_kd": 0.625,
+    "ours_alpha": 2.0,
+    "margin": 0.0,
+    "n_y": 200,
+    "n_theta": 360,
+    "horizon": 30.0,
+    "dt": 0.02,
+    "noise": 0.002,
+    "frame_rate": 30.0,
+    "latency_frames": 1,
+    "seed": 20261214,
+    "mpc_n_y": 5,
+    "mpc_n_theta": 12,
 }
 
 
@@ -202,6 +260,71 @@ class DesignTargets:
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Lateral limits and the actuator's limit (the ``[limits]`` table).
+
+    Attributes
+    ----------
+    y_min, y_max : float
+        The robot must keep ``y_min < y < y_max`` relative to the line [m].
+    omega_max : float
+        ``|omega| <= omega_max`` [rad/s].
+    """
+
+    y_min: float
+    y_max: float
+    omega_max: float
+
+
+@dataclass(frozen=True)
+class DirectionSettings:
+    """Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table).
+
+    Attributes
+    ----------
+    samson_k2, samson_k3, gvf_ke, gvf_kd, blf_k, blf_kh, ours_ke, ours_kd, ours_alpha : float
+        The controllers' gains (see :data:`OPTIONAL_SCHEMA`).
+    margin : float
+        How far inside each limit ours keeps [m].
+    n_y, n_theta : int
+        Size of the grid of initial poses.
+    horizon, dt : float
+        Length of each run before any longer look, and the RK4 step [s].
+    noise : float
+        Standard deviation of each image coordinate (units of ``camera.f``).
+    frame_rate : float
+        Frames per second of the noisy, delayed loop.
+    latency_frames : int
+        Its latency.
+    seed : int
+        Seed of the noise.
+    mpc_n_y, mpc_n_theta : int
+        Size of the predictive reference's sample of poses.
+    """
+
+    samson_k2: float
+    samson_k3: float
+    gvf_ke: float
+    gvf_kd: float
+    blf_k: float
+    blf_kh: float
+    ours_ke: float
+    ours_kd: float
+    ours_alpha: float
+    margin: float
+    n_y: int
+    n_theta: int
+    horizon: float
+    dt: float
+    noise: float
+    frame_rate: float
+    latency_frames: int
+    seed: int
+    mpc_n_y: int
+    mpc_n_theta: int
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated closed-loop scenario (all quantities in SI units).
 
@@ -229,6 +352,10 @@ class Scenario:
         A pixel camera (then ``f`` is in pixels and the image bounds the view).
     design : DesignTargets or None
         Targets for ``linetrack design``.
+    limits : Limits or None
+        Lateral and actuator limits (``linetrack direction``).
+    direction : DirectionSettings
+        Gains and sizes of ``linetrack direction``.
     """
 
     name: str
@@ -252,6 +379,8 @@ class Scenario:
     settle_fraction: float
     sensor: Sensor | None = None
     design: DesignTargets | None = None
+    limits: Limits | None = None
+    direction: DirectionSettings = DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
 
     @property
     def params(self) -> dict[str, float]:
@@ -317,6 +446,12 @@ class Scenario:
             },
             **({"sensor": _sensor_dict(self.sensor)} if self.sensor else {}),
             **({"design": _design_dict(self.design)} if self.design else {}),
+            **({"limits": dict(vars(self.limits))} if self.limits else {}),
+            **(
+                {"direction": dict(vars(self.direction))}
+                if self.direction != DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
+                else {}
+            ),
         }
 
 
@@ -424,6 +559,9 @@ def _optional(table: str, data: dict[str, Any]) -> dict[str, Any]:
         elif kind == "int":
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
                 raise ScenarioError(f"{name} = {value!r}: must be an integer >= 0")
+            why = check_range(name, value) if name in RANGES else None
+            if why:
+                raise ScenarioError(why)
         elif kind == "bool":
             if not isinstance(value, bool):
                 raise ScenarioError(f"{name} = {value!r}: must be true or false")
@@ -521,6 +659,54 @@ def _design(data: dict[str, Any]) -> DesignTargets | None:
     )
 
 
+def _limits(data: dict[str, Any]) -> Limits | None:
+    v = _optional("limits", data)
+    if not v:
+        return None
+    for key in ("y_min", "y_max", "omega_max"):
+        if key not in v:
+            raise ScenarioError(f"[limits]: needs limits.{key}")
+    if not v["y_min"] < 0:
+        raise ScenarioError(f"limits.y_min = {v['y_min']!r}: must be < 0 (the line is inside)")
+    if not v["y_max"] > 0:
+        raise ScenarioError(f"limits.y_max = {v['y_max']!r}: must be > 0 (the line is inside)")
+    if not v["omega_max"] > 0:
+        raise ScenarioError(f"limits.omega_max = {v['omega_max']!r}: must be > 0")
+    return Limits(y_min=v["y_min"], y_max=v["y_max"], omega_max=v["omega_max"])
+
+
+_DIRECTION_MINIMUM = {"n_y": 2, "n_theta": 4, "mpc_n_y": 1, "mpc_n_theta": 1}
+
+
+def _direction(data: dict[str, Any]) -> DirectionSettings:
+    v = {**DIRECTION_DEFAULTS, **_optional("direction", data)}
+    for key, value in v.items():
+        if key in _DIRECTION_MINIMUM:
+            if value < _DIRECTION_MINIMUM[key]:
+                raise ScenarioError(
+                    f"direction.{key} = {value!r}: must be >= {_DIRECTION_MINIMUM[key]}"
+                )
+        elif key in ("margin", "noise"):
+            if value < 0:
+                raise ScenarioError(f"direction.{key} = {value!r}: must be >= 0")
+        elif key not in ("seed", "latency_frames") and value <= 0:
+            raise ScenarioError(f"direction.{key} = {value!r}: must be > 0")
+    if v["dt"] > v["horizon"]:
+        raise ScenarioError(
+            f"direction.dt = {v['dt']!r}: must be <= direction.horizon = {v['horizon']!r}"
+        )
+    if v["n_y"] * v["n_theta"] > 10_000_000:
+        raise ScenarioError(
+            f"direction.n_y = {v['n_y']!r}: with direction.n_theta = {v['n_theta']!r} more than "
+            "10^7 initial poses"
+        )
+    if v["horizon"] / v["dt"] > _MAX_SAMPLES:
+        raise ScenarioError(
+            f"direction.dt = {v['dt']!r}: more than {_MAX_SAMPLES} steps over direction.horizon"
+        )
+    return DirectionSettings(**v)
+
+
 def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = None) -> Scenario:
     """Validate a scenario given as nested dicts (the TOML layout).
 
@@ -548,6 +734,8 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     """
     sensor = _sensor(data)
     design = _design(data)
+    limits = _limits(data)
+    direction = _direction(data)
     if sensor is not None:
         if "f" in (data.get("camera") or {}):
             raise ScenarioError(
@@ -608,6 +796,8 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         settle_fraction=v["simulation.settle_fraction"],
         sensor=sensor,
         design=design,
+        limits=limits,
+        direction=direction,
     )
     from .linearization import time_scale_problem  # the closed forms (sympy, numpy)
 

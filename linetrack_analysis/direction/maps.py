@@ -1,0 +1,591 @@
+r"""Maps over initial poses: every directed-line controller from every ``(y0, theta0)``, in batch.
+
+Two compiled kernels run one lane per initial pose and controller, in
+parallel threads (``numba.prange``), with the laws of :mod:`.laws`:
+
+:func:`run_continuous`
+    the continuous loop (Eq. 10 with the law), classical RK4 at a fixed step.
+    The laws are bounded by the actuator limit and the filter is only
+    piecewise smooth, so an adaptive step buys little; the step is checked
+    against a tight DOP853 reference by :func:`validate` (scipy), as every
+    fast path of the toolkit is. The largest and smallest ``y`` are refined
+    between steps on the cubic Hermite interpolant of each step.
+:func:`run_sampled`
+    the camera's loop: a frame every ``1/frame_rate``, two image points
+    measured with Gaussian pixel noise (a counter-based generator keyed by
+    seed, lane, frame and coordinate, so the result does not depend on the
+    threads), the feature ``(rho, phi)`` and so ``(y, theta)`` recovered from
+    them, the input applied ``latency_frames`` later and held (the unicycle's
+    exact arc over a frame). Extremes of ``y`` are exact on the arcs. It
+    counts the sign changes of ``omega`` near the reversed heading
+    (``|theta| > 3 pi / 4``): chattering.
+
+Each lane records the window peaks of its tail (the amplitude
+``max(|y| / band_y, |theta| / band_theta)``), classified by
+:func:`..numeric.outcome.classify_peaks_batch`; lanes whose fate is not
+settled are run again over a record twice as long, up to
+``outcome.max_look`` horizons (:func:`run_map`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numba
+import numpy as np
+
+from ..defaults import get_default
+from ..numeric.outcome import classify_peaks_batch, unsettled_batch
+from ..numeric.rodas import JIT_OPTIONS
+from . import laws
+
+__all__ = [
+    "MapResult",
+    "run_continuous",
+    "run_map",
+    "run_sampled",
+    "trajectory",
+    "validate",
+]
+
+WINDOWS = 4
+#: status codes of a lane
+OK, UNDEFINED, NON_FINITE = 0, 1, 2
+STATUS_NAMES = ("ok", "undefined", "non_finite")
+
+
+@cache
+def _kernels():
+    omega_of = laws._omega_kernel()
+    points = laws.compiled()["points"]
+
+    @numba.njit(**JIT_OPTIONS)
+    def amplitude(yv, th, band_y, band_th):
+        thw = math.atan2(math.sin(th), math.cos(th))
+        return max(abs(yv) / band_y, abs(thw) / band_th)
+
+    @numba.njit(**JIT_OPTIONS)
+    def hermite_extremes(ya, yb, ma, mb, lo, hi):
+        """Extremes of the cubic Hermite interpolant on [0, 1] (m = step * slope)."""
+        qa = 6.0 * ya + 3.0 * ma - 6.0 * yb + 3.0 * mb
+        qb = -6.0 * ya - 4.0 * ma + 6.0 * yb - 2.0 * mb
+        qc = ma
+        roots = np.empty(2)
+        nr = 0
+        if abs(qa) < 1e-300:
+            if abs(qb) > 1e-300:
+                roots[0] = -qc / qb
+                nr = 1
+        else:
+            disc = qb * qb - 4.0 * qa * qc
+            if disc >= 0.0:
+                sq = math.sqrt(disc)
+                roots[0] = (-qb - sq) / (2.0 * qa)
+                roots[1] = (-qb + sq) / (2.0 * qa)
+                nr = 2
+        for i in range(nr):
+            tau = roots[i]
+            if 0.0 < tau < 1.0:
+                t2 = tau * tau
+                t3 = t2 * tau
+                yv = (
+                    (2 * t3 - 3 * t2 + 1) * ya
+                    + (t3 - 2 * t2 + tau) * ma
+                    + (-2 * t3 + 3 * t2) * yb
+                    + (t3 - t2) * mb
+                )
+                lo = min(lo, yv)
+                hi = max(hi, yv)
+        return lo, hi
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def continuous(ctrl, y0, th0, p, horizon, dt, band_y, band_th, out_f, out_i, peaks):
+        n = y0.shape[0]
+        s = p[0]
+        nsteps = int(horizon / dt + 0.5)
+        tail0 = horizon * 0.5
+        wlen = tail0 / peaks.shape[1]
+        for k in numba.prange(n):
+            yv = y0[k]
+            th = th0[k]
+            c = ctrl[k]
+            status = 0
+            last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
+            w_peak = 0.0
+            lo = yv
+            hi = yv
+            for j in range(peaks.shape[1]):
+                peaks[k, j] = 0.0
+            for i in range(nsteps):
+                w1, ok1 = omega_of(c, yv, th, p)
+                d1 = s * math.sin(th)
+                w2, ok2 = omega_of(c, yv + 0.5 * dt * d1, th + 0.5 * dt * w1, p)
+                d2 = s * math.sin(th + 0.5 * dt * w1)
+                w3, ok3 = omega_of(c, yv + 0.5 * dt * d2, th + 0.5 * dt * w2, p)
+                d3 = s * math.sin(th + 0.5 * dt * w2)
+                w4, ok4 = omega_of(c, yv + dt * d3, th + dt * w3, p)
+                d4 = s * math.sin(th + dt * w3)
+                if not (ok1 and ok2 and ok3 and ok4):
+                    status = 1
+                    break
+                y_new = yv + dt / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
+                th_new = th + dt / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4)
+                if not (math.isfinite(y_new) and math.isfinite(th_new)):
+                    status = 2
+                    break
+                w_peak = max(w_peak, abs(w1), abs(w2), abs(w3), abs(w4))
+                ma = dt * d1
+                mb = dt * s * math.sin(th_new)
+                lo, hi = hermite_extremes(yv, y_new, ma, mb, min(lo, y_new), max(hi, y_new))
+                yv = y_new
+                th = th_new
+                t = (i + 1) * dt
+                a = amplitude(yv, th, band_y, band_th)
+                if a > 1.0:
+                    last_out = t
+                if t > tail0:
+                    j = min(peaks.shape[1] - 1, int((t - tail0) / wlen))
+                    peaks[k, j] = max(peaks[k, j], a)
+            out_f[k, 0] = yv
+            out_f[k, 1] = th
+            out_f[k, 2] = last_out
+            out_f[k, 3] = w_peak
+            out_f[k, 4] = lo
+            out_f[k, 5] = hi
+            out_i[k, 0] = status
+            out_i[k, 1] = 0
+
+    @numba.njit(**JIT_OPTIONS)
+    def mix(z):
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+    @numba.njit(**JIT_OPTIONS)
+    def normal(seed, lane, frame, coord):
+        key = mix(
+            np.uint64(seed)
+            ^ mix(
+                np.uint64(lane) * np.uint64(0x9E3779B97F4A7C15)
+                + np.uint64(frame) * np.uint64(8)
+                + np.uint64(coord)
+            )
+        )
+        k2 = mix(key + np.uint64(0x632BE59BD9B4E019))
+        u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+        u2 = (float(k2 >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def sampled(
+        ctrl, y0, th0, lane_id, p, horizon, period, latency, noise, spacing, seed,
+        band_y, band_th, out_f, out_i, peaks,
+    ):  # fmt: skip
+        n = y0.shape[0]
+        s = p[0]
+        f = p[4]
+        hh = p[5]
+        nframes = int(horizon / period + 0.5)
+        tail0 = horizon * 0.5
+        wlen = tail0 / peaks.shape[1]
+        for k in numba.prange(n):
+            yv = y0[k]
+            th = th0[k]
+            c = ctrl[k]
+            status = 0
+            last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
+            w_peak = 0.0
+            lo = yv
+            hi = yv
+            flips = 0
+            prev = 0.0
+            buf = np.zeros(latency + 1)
+            th_est = 0.0
+            for j in range(peaks.shape[1]):
+                peaks[k, j] = 0.0
+            for i in range(nframes):
+                u1, v1, u2, v2 = points(spacing, yv, th, f, hh)
+                if noise > 0.0:
+                    u1 += noise * normal(seed, lane_id[k], i, 0)
+                    v1 += noise * normal(seed, lane_id[k], i, 1)
+                    u2 += noise * normal(seed, lane_id[k], i, 2)
+                    v2 += noise * normal(seed, lane_id[k], i, 3)
+                ph = math.atan2(v2 - v1, u2 - u1)
+                rho = math.cos(ph) * v1 - math.sin(ph) * u1
+                y_m = hh * rho / f
+                if i == 0:
+                    th_est = ph
+                else:  # the heading tracked continuously (Samson's law needs it unwrapped)
+                    dph = ph - th_est
+                    th_est += math.atan2(math.sin(dph), math.cos(dph))
+                w, ok = omega_of(c, y_m, th_est, p)
+                if not ok:
+                    status = 1
+                    break
+                buf[i % (latency + 1)] = w
+                w_app = buf[(i - latency) % (latency + 1)] if i >= latency else 0.0
+                w_peak = max(w_peak, abs(w_app))
+                thw = math.atan2(math.sin(th), math.cos(th))
+                if abs(thw) > 0.75 * math.pi and w_app * prev < 0.0:
+                    flips += 1
+                if w_app != 0.0:
+                    prev = w_app
+                # the exact arc over the frame, and its extremes of y (where sin(theta) = 0)
+                th_new = th + w_app * period
+                if abs(w_app) > 1e-12:
+                    r = s / w_app
+                    y_new = yv + r * (math.cos(th) - math.cos(th_new))
+                    a0 = min(th, th_new)
+                    a1 = max(th, th_new)
+                    m = math.ceil(a0 / math.pi)
+                    while m * math.pi < a1:
+                        ye = yv + r * (math.cos(th) - math.cos(m * math.pi))
+                        lo = min(lo, ye)
+                        hi = max(hi, ye)
+                        m += 1
+                else:
+                    y_new = yv + s * math.sin(th) * period
+                lo = min(lo, y_new)
+                hi = max(hi, y_new)
+                yv = y_new
+                th = th_new
+                t = (i + 1) * period
+                a = amplitude(yv, th, band_y, band_th)
+                if a > 1.0:
+                    last_out = t
+                if t > tail0:
+                    j = min(peaks.shape[1] - 1, int((t - tail0) / wlen))
+                    peaks[k, j] = max(peaks[k, j], a)
+            out_f[k, 0] = yv
+            out_f[k, 1] = th
+            out_f[k, 2] = last_out
+            out_f[k, 3] = w_peak
+            out_f[k, 4] = lo
+            out_f[k, 5] = hi
+            out_i[k, 0] = status
+            out_i[k, 1] = flips
+
+    return continuous, sampled
+
+
+def _bands(p: np.ndarray) -> tuple[float, float]:
+    frac = get_default("direction.settle_fraction")
+    return frac * min(-p[2], p[3]), math.radians(get_default("direction.settle_heading_deg"))
+
+
+def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
+    """Run the continuous loops (Eq. 10 with each law) from the given poses (RK4).
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        ``(n,)`` controller indices (:data:`.laws.CONTROLLER_NAMES`).
+    y0, th0 : numpy.ndarray
+        ``(n,)`` initial offsets and headings.
+    p : numpy.ndarray
+        The parameters (:func:`.laws.parameters`).
+    horizon, dt : float
+        Length of the record and the step [s].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(floats, ints, peaks)``: per lane final ``y``, ``theta``, the last
+        time outside the band (-1: never), peak ``|omega|``, least and
+        largest ``y``; status and (0) sign changes; the tail's window peaks.
+    """
+    continuous, _ = _kernels()
+    n = len(y0)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 2), dtype=np.int64)
+    peaks = np.zeros((n, WINDOWS))
+    band_y, band_th = _bands(p)
+    continuous(
+        np.ascontiguousarray(ctrl, dtype=np.int64),
+        np.ascontiguousarray(y0, dtype=float),
+        np.ascontiguousarray(th0, dtype=float),
+        p, float(horizon), float(dt), band_y, band_th, out_f, out_i, peaks,
+    )  # fmt: skip
+    return out_f, out_i, peaks
+
+
+def run_sampled(ctrl, y0, th0, lane_id, p, horizon: float, settings):
+    """Run the camera's loops: noisy image points, latency, inputs held over frames (Eqs. 1, 10).
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        ``(n,)`` controller indices.
+    y0, th0 : numpy.ndarray
+        ``(n,)`` initial offsets and headings.
+    lane_id : numpy.ndarray
+        ``(n,)`` integers keying each lane's noise (the same pose gets the same noise).
+    p : numpy.ndarray
+        The parameters.
+    horizon : float
+        Length of the record [s].
+    settings : tuple
+        ``(frame_rate, latency_frames, noise, spacing, seed)``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        As :func:`run_continuous`; the second integer column counts the sign
+        changes of ``omega`` near the reversed heading.
+    """
+    _, sampled = _kernels()
+    frame_rate, latency, noise, spacing, seed = settings
+    n = len(y0)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 2), dtype=np.int64)
+    peaks = np.zeros((n, WINDOWS))
+    band_y, band_th = _bands(p)
+    sampled(
+        np.ascontiguousarray(ctrl, dtype=np.int64),
+        np.ascontiguousarray(y0, dtype=float),
+        np.ascontiguousarray(th0, dtype=float),
+        np.ascontiguousarray(lane_id, dtype=np.int64),
+        p, float(horizon), 1.0 / float(frame_rate), int(latency), float(noise), float(spacing),
+        int(seed), band_y, band_th, out_f, out_i, peaks,
+    )  # fmt: skip
+    return out_f, out_i, peaks
+
+
+@dataclass(frozen=True)
+class MapResult:
+    """Every lane of a map, after the longer looks.
+
+    Attributes
+    ----------
+    ctrl, y0, theta0 : numpy.ndarray
+        Controller index and initial pose of each lane.
+    final_y, final_theta : numpy.ndarray
+        The state at the end of the record.
+    settling_time : numpy.ndarray
+        The last time outside the band (0 if it never entered; NaN if it
+        never left it, which does not happen from the grid).
+    peak_omega, y_low, y_high : numpy.ndarray
+        Peak ``|omega|`` and the extremes of ``y``.
+    status : numpy.ndarray
+        ``ok``, ``undefined`` or ``non_finite``.
+    outcome : numpy.ndarray
+        The outcome of each lane (:class:`..numeric.outcome.Outcome` names).
+    growth_rate : numpy.ndarray
+        The tail's growth rate [1/s].
+    horizon : numpy.ndarray
+        The record's length each lane was judged on [s].
+    flips : numpy.ndarray
+        Sign changes of ``omega`` near the reversed heading (sampled loop only).
+    """
+
+    ctrl: np.ndarray
+    y0: np.ndarray
+    theta0: np.ndarray
+    final_y: np.ndarray
+    final_theta: np.ndarray
+    settling_time: np.ndarray
+    peak_omega: np.ndarray
+    y_low: np.ndarray
+    y_high: np.ndarray
+    status: np.ndarray
+    outcome: np.ndarray
+    growth_rate: np.ndarray
+    horizon: np.ndarray
+    flips: np.ndarray
+
+
+def run_map(
+    ctrl, y0, th0, p, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None
+):
+    """Run and classify every lane, looking longer where its fate is not settled (Eqs. 10, 14).
+
+    Parameters
+    ----------
+    ctrl, y0, th0 : numpy.ndarray
+        ``(n,)`` controller indices and initial poses.
+    p : numpy.ndarray
+        The parameters.
+    horizon : float
+        The first record's length [s].
+    dt : float, optional
+        RK4 step of the continuous loop.
+    sampled : tuple, optional
+        ``(frame_rate, latency_frames, noise, spacing, seed)``: run the camera's loop instead.
+    pose_id : numpy.ndarray, optional
+        ``(n,)`` keys of the noise: lanes with the same key see the same noise
+        (the same pose under each controller); default each lane its own.
+    progress : callable, optional
+        Called with the number of lanes done after each chunk.
+
+    Returns
+    -------
+    MapResult
+        Every lane; a lane that is still settling when ``outcome.max_look``
+        horizons are used keeps its last verdict.
+    """
+    n = len(y0)
+    ctrl = np.asarray(ctrl, dtype=np.int64)
+    y0 = np.asarray(y0, dtype=float)
+    th0 = np.asarray(th0, dtype=float)
+    lane_id = np.arange(n, dtype=np.int64) if pose_id is None else np.asarray(pose_id, np.int64)
+    out_f = np.zeros((n, 6))
+    out_i = np.zeros((n, 2), dtype=np.int64)
+    peaks = np.zeros((n, WINDOWS))
+    look = np.full(n, float(horizon))
+    chunk = int(get_default("direction.chunk"))
+
+    def run(idx, length):
+        for start in range(0, len(idx), chunk):
+            part = idx[start : start + chunk]
+            if sampled is None:
+                res = run_continuous(ctrl[part], y0[part], th0[part], p, length, dt)
+            else:
+                res = run_sampled(
+                    ctrl[part], y0[part], th0[part], lane_id[part], p, length, sampled
+                )
+            out_f[part], out_i[part], peaks[part] = res
+            if progress is not None:
+                progress(len(part))
+
+    run(np.arange(n), float(horizon))
+    max_look = float(get_default("outcome.max_look"))
+    while True:
+        outcome, rate = _classify(out_i, peaks, look)
+        again = np.nonzero(unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon))[
+            0
+        ]
+        if again.size == 0:
+            break
+        look[again] *= 2
+        for length in np.unique(look[again]):
+            run(again[look[again] == length], float(length))
+    status = np.array(STATUS_NAMES, dtype=object)[out_i[:, 0]]
+    last = out_f[:, 2]
+    return MapResult(
+        ctrl=ctrl,
+        y0=y0,
+        theta0=th0,
+        final_y=out_f[:, 0],
+        final_theta=out_f[:, 1],
+        settling_time=np.where(last < 0, 0.0, last),
+        peak_omega=out_f[:, 3],
+        y_low=out_f[:, 4],
+        y_high=out_f[:, 5],
+        status=status,
+        outcome=outcome,
+        growth_rate=rate,
+        horizon=look,
+        flips=out_i[:, 1],
+    )
+
+
+def _classify(out_i, peaks, look):
+    from ..numeric.outcome import Outcome
+
+    centres = (look[:, None] * 0.5) * (1.0 + (np.arange(WINDOWS) + 0.5) / WINDOWS)
+    outcome, rate = classify_peaks_batch(centres, peaks, 1.0, linear_stable=True)
+    outcome = np.where(out_i[:, 0] == UNDEFINED, Outcome.LEFT_DOMAIN.value, outcome)
+    outcome = np.where(out_i[:, 0] == NON_FINITE, Outcome.FAILED.value, outcome).astype(object)
+    return outcome, rate
+
+
+def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
+    """The RK4 kernel against a tight DOP853 reference (scipy) on sample lanes (Eq. 10).
+
+    Parameters
+    ----------
+    ctrl, y0, th0 : numpy.ndarray
+        ``(n,)`` sample lanes.
+    p : numpy.ndarray
+        The parameters.
+    horizon, dt : float
+        Record and RK4 step [s].
+
+    Returns
+    -------
+    dict
+        ``max_state_error`` (final ``y`` [m] and ``theta`` [rad]),
+        ``max_extreme_error`` (the extremes of ``y`` [m]), ``lanes``, and the
+        reference's tolerances.
+    """
+    from scipy.integrate import solve_ivp
+
+    rtol, atol = get_default("direction.reference_rtol"), get_default("direction.reference_atol")
+    out_f, out_i, _ = run_continuous(ctrl, y0, th0, p, horizon, dt)
+    fn = laws._omega_kernel()
+    s = p[0]
+    worst_state = worst_ext = 0.0
+    used = 0
+    for k in range(len(y0)):
+        if out_i[k, 0] != OK:
+            continue
+
+        def rhs(_t, q, c=int(ctrl[k])):
+            w, _ok = fn(c, q[0], q[1], p)
+            return [s * math.sin(q[1]), w]
+
+        def parallel(_t, q):  # y' = s sin(theta) = 0: the extremes of y, located exactly
+            return math.sin(q[1])
+
+        sol = solve_ivp(
+            rhs, (0.0, horizon), [y0[k], th0[k]], method="DOP853", rtol=rtol, atol=atol,
+            events=parallel,
+        )  # fmt: skip
+        ev = np.asarray(sol.y_events[0]).reshape(-1, 2)
+        yy = np.concatenate([[y0[k], sol.y[0, -1]], ev[:, 0]])
+        worst_state = max(
+            worst_state, abs(sol.y[0, -1] - out_f[k, 0]), abs(sol.y[1, -1] - out_f[k, 1])
+        )
+        worst_ext = max(worst_ext, abs(yy.min() - out_f[k, 4]), abs(yy.max() - out_f[k, 5]))
+        used += 1
+    return {
+        "lanes": used,
+        "max_state_error": worst_state,
+        "max_extreme_error": worst_ext,
+        "reference_rtol": rtol,
+        "reference_atol": atol,
+    }
+
+
+def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, dt: float):
+    """One run on the floor, for plots and warm starts: RK4 on ``(x, y, theta)`` (Eq. 10 with the law).
+
+    Parameters
+    ----------
+    ctrl : int
+        Controller index.
+    y0, th0 : float
+        Initial offset and heading (``x`` starts at 0).
+    p : numpy.ndarray
+        The parameters.
+    horizon, dt : float
+        Length and step [s].
+
+    Returns
+    -------
+    dict
+        ``t, x, y, theta, omega`` arrays (shorter if the law became undefined).
+    """
+    fn = laws._omega_kernel()
+    s = p[0]
+    n = int(horizon / dt + 0.5)
+    out = np.full((n + 1, 5), np.nan)
+    q = np.array([0.0, y0, th0])
+
+    def rhs(q):
+        w, ok = fn(ctrl, q[1], q[2], p)
+        return np.array([s * math.cos(q[2]), s * math.sin(q[2]), w]), w, ok
+
+    last = n
+    for i in range(n + 1):
+        k1, w, ok = rhs(q)
+        out[i] = (i * dt, q[0], q[1], q[2], w)
+        if not ok or i == n:
+            last = i
+            break
+        k2 = rhs(q + dt / 2 * k1)[0]
+        k3 = rhs(q + dt / 2 * k2)[0]
+        k4 = rhs(q + dt * k3)[0]
+        q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    out = out[: last + 1]
+    return {k: out[:, i] for i, k in enumerate(("t", "x", "y", "theta", "omega"))}

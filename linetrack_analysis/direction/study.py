@@ -1,0 +1,577 @@
+r"""The directed-line study: feasible set, maps, noisy maps, the predictive reference, one table.
+
+:func:`run_direction` takes a scenario with a ``[limits]`` table and runs,
+on a grid of ``direction.n_y x direction.n_theta`` initial poses (offsets
+strictly inside the effective limits, headings in :math:`(-\pi, \pi]`):
+
+1. the feasible set (:func:`.laws.barrier_values`, the closed form of
+   :mod:`..symbolic.directed`): its share of the grid;
+2. every controller's continuous map (:func:`.maps.run_map`), checked against
+   a tight DOP853 reference on sample lanes (:func:`.maps.validate`);
+3. the camera's loop with pixel noise and latency on the same grid, where ours
+   keeps a margin of ``2 s (latency + 1) / frame_rate + 3 sigma_y`` inside each
+   limit (``|dh/dt| <= 2 s``, proof ``barrier_rate_bound``, over the frames an
+   input is late and held; and the noise);
+4. the minimum-time reference (:mod:`.reference`) on a sample of feasible poses.
+
+The effective limits are the tighter of ``[limits]`` and the camera's own:
+with a ``[sensor]``, the line stays in a circular view of radius ``r`` (the
+circle inscribed in the image, about the principal point) exactly while
+:math:`|y| < h r / f`, at every heading (proof ``camera_limit``).
+
+It builds on Eqs. (1), (3), (5), (10) and (14).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..defaults import get_default
+from ..numeric.scenario import Scenario
+from ..records import INTERNAL, Record
+from ..symbolic import directed
+from . import laws, maps
+from .reference import minimum_time
+
+__all__ = [
+    "ControllerFigures",
+    "DirectionError",
+    "DirectionStudy",
+    "NoisyFigures",
+    "camera_limit",
+    "effective_limits",
+    "grid_poses",
+    "run_direction",
+    "write_maps_csv",
+]
+
+
+class DirectionError(ValueError):
+    """A scenario the directed-line study cannot run; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class ControllerFigures(Record):
+    """One controller on the continuous map, over the feasible poses.
+
+    Attributes
+    ----------
+    name : str
+        The controller.
+    ours : bool
+        Whether it is ours.
+    converged_fraction : float
+        Share of the feasible poses whose run converged without crossing a limit.
+    violations : int
+        Feasible poses whose run crossed a limit.
+    median_settling_time, worst_settling_time : float or None
+        Over the runs that converged without a violation [s].
+    peak_omega : float
+        The largest ``|omega|`` of any run [rad/s].
+    median_path_length : float or None
+        ``s`` times the settling time, median [m].
+    outcomes : dict
+        Outcome name -> number of feasible poses.
+    """
+
+    name: str
+    ours: bool
+    converged_fraction: float
+    violations: int
+    median_settling_time: float | None
+    worst_settling_time: float | None
+    peak_omega: float
+    median_path_length: float | None
+    outcomes: dict
+
+
+@dataclass(frozen=True)
+class NoisyFigures(Record):
+    """One controller on the camera's loop (pixel noise, latency, inputs held over frames).
+
+    Attributes
+    ----------
+    name : str
+        The controller.
+    ours : bool
+        Whether it is ours.
+    in_band_fraction : float
+        Share of the feasible poses whose run ended its record inside the
+        band for the whole tail, with no violation (noise keeps a floor, so
+        "converged" here means held in the band).
+    violations : int
+        Feasible poses whose run crossed a limit.
+    violations_inside_margin : int
+        The same among the poses feasible for the limits tightened by ours' margin.
+    sign_changes : int
+        Sign changes of ``omega`` with the heading within 45 degrees of reversed, all runs.
+    worst_sign_changes : int
+        The most in one run.
+    """
+
+    name: str
+    ours: bool
+    in_band_fraction: float
+    violations: int
+    violations_inside_margin: int
+    sign_changes: int
+    worst_sign_changes: int
+
+
+@dataclass(frozen=True)
+class DirectionStudy(Record):
+    """Everything ``linetrack direction`` reports.
+
+    Attributes
+    ----------
+    scenario : str
+        Its name.
+    limits : dict
+        ``y_min, y_max`` as given and as effective, ``omega_max``, ``R = s/omega_max``.
+    camera_limit : float or None
+        The camera's own bound on ``|y|`` [m] (None: an ideal image plane).
+    u_turn_possible : bool
+        Whether the corridor is wider than ``2 R`` (the reversed robot can turn round).
+    ours_guarantee : bool
+        Whether each limit is more than ``2 R`` from the line: ours' U-turn
+        towards the line then always has room.
+    feasible_fraction : float
+        Share of the grid inside the feasible set.
+    grid : dict
+        ``n_y``, ``n_theta``, ``poses``, ``horizon``, ``dt``.
+    proofs : list
+        ``{"name", "claim", "ok"}`` of :func:`..symbolic.directed.proofs`.
+    controllers : tuple of ControllerFigures
+        The headline table.
+    noisy : tuple of NoisyFigures
+        The same with noise and latency.
+    noise : dict
+        The noisy loop's settings and ours' margin there.
+    validation : dict
+        The RK4 maps against DOP853.
+    reference : dict
+        The minimum-time reference on a sample: poses, feasible, and ours'
+        settling time over the least time (median, worst).
+    loops_per_second : dict
+        Throughput of the maps (continuous and camera loops).
+    """
+
+    scenario: str
+    limits: dict
+    camera_limit: float | None
+    u_turn_possible: bool
+    ours_guarantee: bool
+    feasible_fraction: float
+    grid: dict
+    proofs: list
+    controllers: tuple
+    noisy: tuple
+    noise: dict
+    validation: dict
+    reference: dict
+    loops_per_second: dict
+    maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
+    noisy_maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
+    feasible: np.ndarray = field(metadata=INTERNAL, repr=False)
+    params: np.ndarray = field(metadata=INTERNAL, repr=False)
+    paths: dict = field(metadata=INTERNAL, repr=False)
+
+    @property
+    def all_proved(self) -> bool:
+        """Whether every symbolic claim was confirmed."""
+        return all(p["ok"] for p in self.proofs)
+
+    def row(self, name: str) -> ControllerFigures:
+        """The headline row of one controller.
+
+        Parameters
+        ----------
+        name : str
+            A controller name.
+
+        Returns
+        -------
+        ControllerFigures
+            Its row.
+        """
+        return next(r for r in self.controllers if r.name == name)
+
+
+def camera_limit(scenario: Scenario) -> float | None:
+    """The camera's own bound on ``|y|``: ``h r / f`` for the inscribed circle (Eqs. 3, 5).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With or without a ``[sensor]``.
+
+    Returns
+    -------
+    float or None
+        ``h r / f`` with ``r`` the distance from the principal point to the
+        nearest image edge [m]; None without a sensor (an unbounded image plane).
+    """
+    if scenario.sensor is None:
+        return None
+    u0, u1, v0, v1 = scenario.sensor.bounds
+    r = min(-u0, u1, -v0, v1)
+    return scenario.h * r / scenario.f
+
+
+def effective_limits(scenario: Scenario) -> tuple[float, float]:
+    """The tighter of ``[limits]`` and the camera's bound (Eqs. 3, 5).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With a ``[limits]`` table.
+
+    Returns
+    -------
+    tuple of float
+        ``(y_min, y_max)``.
+    """
+    assert scenario.limits is not None
+    lo, hi = scenario.limits.y_min, scenario.limits.y_max
+    cam = camera_limit(scenario)
+    if cam is not None:
+        lo, hi = max(lo, -cam), min(hi, cam)
+    return lo, hi
+
+
+def grid_poses(y_min: float, y_max: float, n_y: int, n_theta: int):
+    """The grid of initial poses: cell-centred offsets inside the limits, headings in (-pi, pi] (Eq. 10).
+
+    Parameters
+    ----------
+    y_min, y_max : float
+        The limits.
+    n_y, n_theta : int
+        Grid size.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(y, theta)`` axes and the flattened ``(Y, Theta)`` (offset-major).
+    """
+    ys = y_min + (np.arange(n_y) + 0.5) * (y_max - y_min) / n_y
+    ths = -math.pi + (np.arange(n_theta) + 1) * 2 * math.pi / n_theta
+    Y, TH = np.meshgrid(ys, ths, indexing="ij")
+    return ys, ths, Y.ravel(), TH.ravel()
+
+
+def _check(scenario: Scenario) -> None:
+    if scenario.limits is None:
+        raise DirectionError(
+            "limits.y_min: the scenario has no [limits] table (y_min, y_max, omega_max)"
+        )
+    if scenario.s <= 0:
+        raise DirectionError(
+            f"robot.s = {scenario.s!r}: the directed-line study needs s > 0 (travel along the line)"
+        )
+    lo, hi = effective_limits(scenario)
+    if not lo < 0 < hi:
+        raise DirectionError(
+            f"limits.y_min = {scenario.limits.y_min!r}: with the camera's bound the limits are "
+            f"({lo:.6g}, {hi:.6g}), which do not contain the line"
+        )
+
+
+def _figures(name, res: maps.MapResult, feas, y_lo, y_hi, s, tol) -> ControllerFigures:
+    viol = (res.y_high >= y_hi + tol) | (res.y_low <= y_lo - tol)
+    good = (res.outcome == "converged") & ~viol & feas
+    ts = res.settling_time[good]
+    names, counts = np.unique(res.outcome[feas].astype(str), return_counts=True)
+    return ControllerFigures(
+        name=name,
+        ours=name == "ours",
+        converged_fraction=float(good.sum() / max(1, feas.sum())),
+        violations=int((viol & feas).sum()),
+        median_settling_time=float(np.median(ts)) if ts.size else None,
+        worst_settling_time=float(ts.max()) if ts.size else None,
+        peak_omega=float(res.peak_omega[feas].max()) if feas.any() else 0.0,
+        median_path_length=float(s * np.median(ts)) if ts.size else None,
+        outcomes={str(k): int(v) for k, v in zip(names, counts, strict=True)},
+    )
+
+
+def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
+    """Run the whole directed-line study (Section VII, problem 1; Eqs. 1, 3, 5, 10, 14).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With ``[limits]``; ``[direction]`` for gains and sizes.
+    progress : callable, optional
+        ``progress(lanes_done, lanes_total)``, for a progress bar.
+
+    Returns
+    -------
+    DirectionStudy
+        The tables, the maps and the proofs.
+
+    Raises
+    ------
+    DirectionError
+        Without ``[limits]``, with ``s <= 0``, or limits that do not contain the line.
+    """
+    _check(scenario)
+    assert scenario.limits is not None
+    dr = scenario.direction
+    y_lo, y_hi = effective_limits(scenario)
+    w_max = scenario.limits.omega_max
+    R = scenario.s / w_max
+    p = laws.parameters(scenario, y_lo, y_hi)
+    ys, ths, Y, TH = grid_poses(y_lo, y_hi, dr.n_y, dr.n_theta)
+    hu, hl = laws.barrier_values(Y, TH, y_lo, y_hi, R)
+    feas = (hu > 0) & (hl > 0)
+    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n = Y.size
+    ctrl = np.repeat(np.arange(n_ctrl), n)
+    y0, th0 = np.tile(Y, n_ctrl), np.tile(TH, n_ctrl)
+    pose_id = np.tile(np.arange(n), n_ctrl)
+    total = [0]
+    budget = 2 * n * n_ctrl
+
+    def tick(k):
+        total[0] += k
+        if progress is not None:
+            progress(min(total[0], budget), budget)
+
+    tol = get_default("direction.violation_tol")
+    t0 = time.perf_counter()
+    cont = maps.run_map(ctrl, y0, th0, p, dr.horizon, dt=dr.dt, progress=tick)
+    t_cont = time.perf_counter() - t0
+    feas_all = np.tile(feas, n_ctrl)
+    # validation of the RK4 maps on sample lanes
+    rng = np.random.default_rng(dr.seed)
+    k = int(get_default("direction.validate"))
+    validation: dict = {"violation_tol": tol, "controllers": {}}
+    for i, name in enumerate(laws.CONTROLLER_NAMES):
+        lanes = np.nonzero(feas_all & (ctrl == i))[0]
+        pick = np.sort(rng.choice(lanes, size=min(k, lanes.size), replace=False))
+        v = maps.validate(ctrl[pick], y0[pick], th0[pick], p, dr.horizon, dr.dt)
+        # a crossing counts when deeper than the larger of the tolerance and 3x the validated error
+        v["violation_depth"] = max(tol, 3.0 * float(v["max_extreme_error"]))
+        v["ok"] = bool(v["max_extreme_error"] < v["violation_depth"])
+        validation["controllers"][name] = v
+    validation["ok"] = all(v["ok"] for v in validation["controllers"].values())
+    rows = tuple(
+        _figures(
+            name,
+            _subset(cont, ctrl == i),
+            feas,
+            y_lo,
+            y_hi,
+            scenario.s,
+            validation["controllers"][name]["violation_depth"],
+        )
+        for i, name in enumerate(laws.CONTROLLER_NAMES)
+    )
+    # the camera's loop: noise on the two image points, latency, ours with a margin
+    sn = scenario.sensor
+    frame_rate = sn.frame_rate if sn is not None and sn.frame_rate else dr.frame_rate
+    latency = sn.latency_frames if sn is not None else dr.latency_frames
+    noise = sn.noise_px if sn is not None else dr.noise
+    sigma_y = scenario.h * noise / scenario.f / math.sqrt(2)
+    margin = 2 * scenario.s * (latency + 1) / frame_rate + 3 * sigma_y
+    p_noisy = p.copy()
+    p_noisy[laws.PARAMS.index("margin")] = max(margin, dr.margin)
+    settings = (frame_rate, latency, noise, scenario.spacing, dr.seed)
+    t0 = time.perf_counter()
+    noisy = maps.run_map(
+        ctrl, y0, th0, p_noisy, dr.horizon, sampled=settings, pose_id=pose_id, progress=tick
+    )
+    t_noisy = time.perf_counter() - t0
+    hu2, hl2 = laws.barrier_values(Y, TH, y_lo + margin, y_hi - margin, R)
+    feas_m = (hu2 > 0) & (hl2 > 0)
+    noisy_rows = []
+    for i, name in enumerate(laws.CONTROLLER_NAMES):
+        r = _subset(noisy, ctrl == i)
+        depth = validation["controllers"][name]["violation_depth"]  # the arcs are exact
+        viol = (r.y_high >= y_hi + depth) | (r.y_low <= y_lo - depth)
+        held = (r.outcome != "diverging") & (r.outcome != "left_domain") & (r.outcome != "failed")
+        held &= _tail_in_band(r)
+        noisy_rows.append(
+            NoisyFigures(
+                name=name,
+                ours=name == "ours",
+                in_band_fraction=float((held & ~viol & feas).sum() / max(1, feas.sum())),
+                violations=int((viol & feas).sum()),
+                violations_inside_margin=int((viol & feas_m).sum()),
+                sign_changes=int(r.flips.sum()),
+                worst_sign_changes=int(r.flips.max()) if r.flips.size else 0,
+            )
+        )
+    reference = _reference(
+        scenario, p, ys, ths, y_lo, y_hi, feas.reshape(len(ys), len(ths)), cont, n
+    )
+    paths = _paths(p, y_lo, y_hi, dr.horizon, dr.dt)
+    return DirectionStudy(
+        scenario=scenario.name,
+        limits={
+            "y_min": scenario.limits.y_min,
+            "y_max": scenario.limits.y_max,
+            "y_min_effective": y_lo,
+            "y_max_effective": y_hi,
+            "omega_max": w_max,
+            "turning_radius": R,
+        },
+        camera_limit=camera_limit(scenario),
+        u_turn_possible=bool(y_hi - y_lo > 2 * R),
+        ours_guarantee=bool(-y_lo > 2 * R and y_hi > 2 * R),
+        feasible_fraction=float(feas.mean()),
+        grid={
+            "n_y": dr.n_y,
+            "n_theta": dr.n_theta,
+            "poses": int(n),
+            "horizon": dr.horizon,
+            "dt": dr.dt,
+        },
+        proofs=[{"name": q.name, "claim": q.claim, "ok": q.ok} for q in directed.proofs()],
+        controllers=rows,
+        noisy=tuple(noisy_rows),
+        noise={
+            "frame_rate": frame_rate,
+            "latency_frames": latency,
+            "noise": noise,
+            "sigma_y": sigma_y,
+            "ours_margin": float(max(margin, dr.margin)),
+            "feasible_inside_margin": int(feas_m.sum()),
+        },
+        validation=validation,
+        reference=reference,
+        loops_per_second={
+            "continuous": float(len(y0) / t_cont),
+            "camera": float(len(y0) / t_noisy),
+        },
+        maps=cont,
+        noisy_maps=noisy,
+        feasible=feas,
+        params=p,
+        paths=paths,
+    )
+
+
+def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
+    return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
+
+
+def _tail_in_band(res: maps.MapResult) -> np.ndarray:
+    """Whether each run stayed in the band over its whole tail (the settling time is before it)."""
+    return res.settling_time <= 0.5 * res.horizon
+
+
+def _reference(scenario, p, ys, ths, y_lo, y_hi, feas2d, cont, n) -> dict:
+    dr = scenario.direction
+    iy = np.unique(np.linspace(0, len(ys) - 1, dr.mpc_n_y + 2).round().astype(int)[1:-1])
+    it = np.unique(np.linspace(0, len(ths) - 1, dr.mpc_n_theta + 1).round().astype(int)[:-1])
+    ours = laws.CONTROLLER_NAMES.index("ours")
+    band_y = get_default("direction.settle_fraction") * min(-y_lo, y_hi)
+    band_th = math.radians(get_default("direction.settle_heading_deg"))
+    ratios, solved, asked, rows = [], 0, 0, []
+    for a in iy:
+        for b in it:
+            if not feas2d[a, b]:
+                continue
+            asked += 1
+            tr = maps.trajectory(ours, ys[a], ths[b], p, dr.horizon, dr.dt)
+            amp = np.maximum(
+                np.abs(tr["y"]) / band_y,
+                np.abs(np.arctan2(np.sin(tr["theta"]), np.cos(tr["theta"]))) / band_th,
+            )
+            out = np.nonzero(amp > 1)[0]
+            last = int(out[-1]) + 1 if out.size else 0
+            guess = (tr["t"][: last + 1], tr["y"][: last + 1], tr["theta"][: last + 1])
+            mt = minimum_time(
+                ys[a], ths[b], s=scenario.s, omega_max=scenario.limits.omega_max,
+                y_min=y_lo, y_max=y_hi, band_y=band_y, band_theta=band_th,
+                guess=guess if last > 0 else None,
+            )  # fmt: skip
+            t_ours = float(cont.settling_time[ours * n + a * len(ths) + b])
+            rows.append({"y0": ys[a], "theta0": ths[b], "least_time": mt.time, "ours": t_ours})
+            if mt.time is not None:
+                solved += 1
+                ratios.append(t_ours / mt.time if mt.time > 0 else 1.0)
+    return {
+        "poses": asked,
+        "solved": solved,
+        "median_ratio": float(np.median(ratios)) if ratios else None,
+        "worst_ratio": float(np.max(ratios)) if ratios else None,
+        "rows": rows,
+    }
+
+
+def _paths(p, y_lo, y_hi, horizon, dt) -> dict:
+    """Runs from representative poses: a U-turn from the reversed heading, beside each limit."""
+    poses = {
+        "reversed, near the line": (0.25 * y_hi, 0.95 * math.pi),
+        "heading for the upper limit": (0.6 * y_hi, 1.2),
+        "reversed, near the lower limit": (0.7 * y_lo, -0.9 * math.pi),
+    }
+    out = {}
+    for label, (yy, tt) in poses.items():
+        out[label] = {
+            name: maps.trajectory(i, yy, tt, p, horizon, dt)
+            for i, name in enumerate(laws.CONTROLLER_NAMES)
+        }
+    return out
+
+
+def write_maps_csv(study: DirectionStudy, path) -> None:
+    """The maps as CSV, one row per controller and initial pose (Eq. 10; byte-identical per input).
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+    path : str or pathlib.Path
+        Where to write.
+    """
+    import csv
+    import io
+
+    res, nres = study.maps, study.noisy_maps
+    n = study.feasible.size
+    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
+    depth = {k: v["violation_depth"] for k, v in study.validation["controllers"].items()}
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(
+        [
+            "controller", "y0", "theta0", "feasible", "outcome", "violated", "settling_time",
+            "path_length", "peak_omega", "y_low", "y_high", "look_horizon",
+            "camera_outcome", "camera_violated", "camera_sign_changes",
+        ]
+    )  # fmt: skip
+    s = float(study.params[0])
+    for k in range(res.y0.size):
+        tol = depth[laws.CONTROLLER_NAMES[res.ctrl[k]]]
+        viol = res.y_high[k] >= hi + tol or res.y_low[k] <= lo - tol
+        nviol = nres.y_high[k] >= hi + tol or nres.y_low[k] <= lo - tol
+        w.writerow(
+            [
+                laws.CONTROLLER_NAMES[res.ctrl[k]],
+                f"{res.y0[k]:.6g}",
+                f"{res.theta0[k]:.6g}",
+                int(study.feasible[k % n]),
+                res.outcome[k],
+                int(viol),
+                f"{res.settling_time[k]:.4g}",
+                f"{s * res.settling_time[k]:.4g}",
+                f"{res.peak_omega[k]:.6g}",
+                f"{res.y_low[k]:.6g}",
+                f"{res.y_high[k]:.6g}",
+                f"{res.horizon[k]:g}",
+                nres.outcome[k],
+                int(nviol),
+                int(nres.flips[k]),
+            ]
+        )
+    from ..files import atomic_write
+
+    atomic_write(path, buf.getvalue())

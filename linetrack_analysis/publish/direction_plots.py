@@ -1,0 +1,169 @@
+"""Figures of the directed-line study (Section VII, problem 1): maps, paths, offsets against the limits.
+
+Each function returns a :class:`matplotlib.figure.Figure` built without
+pyplot; :func:`.plots.save_figure` writes it reproducibly. The study builds
+on Eqs. (1), (3), (5), (10) and (14); the figures implement no equation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from ..direction import laws
+from ..direction.study import DirectionStudy
+
+__all__ = ["direction_figures", "plot_direction_maps", "plot_direction_paths", "plot_offsets"]
+
+_CATEGORIES = (
+    ("outside the feasible set", "0.85"),
+    ("converged, limits kept", "#4c9f50"),
+    ("crossed a limit", "#d1495b"),
+    ("did not converge / undefined", "#edae49"),
+)
+
+
+def _category(study: DirectionStudy, res, i: int) -> np.ndarray:
+    n = study.feasible.size
+    part = slice(i * n, (i + 1) * n)
+    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
+    depth = study.validation["controllers"][laws.CONTROLLER_NAMES[i]]["violation_depth"]
+    viol = (res.y_high[part] >= hi + depth) | (res.y_low[part] <= lo - depth)
+    conv = res.outcome[part] == "converged"
+    cat = np.where(viol, 2, np.where(conv, 1, 3))
+    return np.where(study.feasible, cat, 0)
+
+
+def plot_direction_maps(study: DirectionStudy, camera: bool = False) -> Figure:
+    """One panel per controller over the initial poses: converged, crossed a limit, neither.
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+    camera : bool
+        The camera's loop (noise, latency) instead of the continuous one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The maps, heading across, offset up.
+    """
+    res = study.noisy_maps if camera else study.maps
+    ny, nt = study.grid["n_y"], study.grid["n_theta"]
+    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
+    names = laws.CONTROLLER_NAMES
+    fig = Figure(figsize=(3.0 * len(names), 3.4), layout="constrained")
+    axes = fig.subplots(1, len(names), sharey=True)
+    cmap = ListedColormap([c for _, c in _CATEGORIES])
+    for i, ax in enumerate(axes):
+        cat = _category(study, res, i).reshape(ny, nt)
+        ax.imshow(
+            cat, origin="lower", aspect="auto", cmap=cmap, vmin=-0.5, vmax=3.5,
+            extent=(-180, 180, lo, hi), interpolation="nearest",
+        )  # fmt: skip
+        ax.set_title(names[i] + (" (ours)" if names[i] == "ours" else ""))
+        ax.set_xlabel(r"$\theta_0$ [deg]")
+        ax.set_xticks([-180, -90, 0, 90, 180])
+    axes[0].set_ylabel(r"$y_0$ [m]")
+    fig.legend(
+        handles=[Patch(color=c, label=lab) for lab, c in _CATEGORIES],
+        loc="outside lower center",
+        ncol=4,
+        fontsize="small",
+    )
+    what = "camera loop with noise and latency" if camera else "continuous loop"
+    fig.suptitle(f"Directed line, every initial pose: {what}")
+    return fig
+
+
+def plot_direction_paths(study: DirectionStudy) -> Figure:
+    """Paths on the floor from representative poses, every controller, with the limits.
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per pose.
+    """
+    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
+    fig = Figure(figsize=(12, 3.6), layout="constrained")
+    axes = fig.subplots(1, len(study.paths))
+    for ax, (label, runs) in zip(axes, study.paths.items(), strict=True):
+        for k, (name, tr) in enumerate(runs.items()):
+            style = {"lw": 2.2, "color": "k"} if name == "ours" else {"lw": 1.0, "color": f"C{k}"}
+            ax.plot(tr["x"], tr["y"], label=name, **style)
+        ax.axhline(lo, color="#d1495b", ls="--", lw=1)
+        ax.axhline(hi, color="#d1495b", ls="--", lw=1)
+        ax.axhline(0, color="0.5", lw=0.6)
+        y0, th0 = runs["ours"]["y"][0], runs["ours"]["theta"][0]
+        ax.plot([0], [y0], "ko", ms=4)
+        ax.set_title(f"{label}: y0 = {y0:.2f} m, theta0 = {math.degrees(th0):.0f} deg", fontsize=9)
+        ax.set_xlabel("x [m]")
+        span = hi - lo
+        ax.set_ylim(lo - 0.25 * span, hi + 0.25 * span)
+    axes[0].set_ylabel("y [m]")
+    axes[0].legend(fontsize="small")
+    fig.suptitle("Paths from representative poses (dashed: the limits)")
+    return fig
+
+
+def plot_offsets(study: DirectionStudy) -> Figure:
+    """``y(t)`` against the limits, and ``omega(t)``, from the first representative pose.
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels.
+    """
+    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
+    w = study.limits["omega_max"]
+    label, runs = next(iter(study.paths.items()))
+    fig = Figure(figsize=(8, 5), layout="constrained")
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for k, (name, tr) in enumerate(runs.items()):
+        style = {"lw": 2.2, "color": "k"} if name == "ours" else {"lw": 1.0, "color": f"C{k}"}
+        ax1.plot(tr["t"], tr["y"], label=name, **style)
+        ax2.plot(tr["t"], tr["omega"], **style)
+    for v in (lo, hi):
+        ax1.axhline(v, color="#d1495b", ls="--", lw=1)
+    for v in (-w, w):
+        ax2.axhline(v, color="#d1495b", ls="--", lw=1)
+    ax1.set(ylabel="y [m]", title=f"Offset against the limits ({label})")
+    ax2.set(xlabel="t [s]", ylabel=r"$\omega$ [rad/s]", title="Input against the actuator limit")
+    ax1.legend(fontsize="small", ncol=5)
+    return fig
+
+
+def direction_figures(study: DirectionStudy) -> list[tuple[str, Figure]]:
+    """Every figure of the study with its file name (the CLI and the report write them).
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+
+    Returns
+    -------
+    list of tuple
+        ``(file name, figure)``.
+    """
+    return [
+        ("direction_maps.png", plot_direction_maps(study)),
+        ("direction_maps_camera.png", plot_direction_maps(study, camera=True)),
+        ("direction_paths.png", plot_direction_paths(study)),
+        ("direction_offsets.png", plot_offsets(study)),
+    ]
