@@ -5,7 +5,14 @@ Samson's, the guiding vector field, the barrier Lyapunov law, ours) and the
 safety filter's bounds are turned into ``numba`` functions by ``lambdify``:
 nothing is typed twice. :func:`omega` dispatches on a controller's index (its
 place in :data:`..symbolic.directed.CONTROLLERS`) and applies the actuator
-limit; the parameters travel as one float array laid out as :data:`PARAMS`.
+limit. Ours' filter enforces, of the two barriers of the limit it moves
+towards (turn forward, turn to the reversed heading), the one that matches the
+nominal law's turn, or, where that one is negative, the larger of the two
+(the least violated, after a disturbance), and keeps the one it enforces while
+that one is above minus half the margin (hysteresis: with a late input the
+heading would otherwise straddle the kink): the feasible set is their union, each is invariant while it is enforced and
+non-negative, and the choice follows the sign of a smooth law, so pixel noise
+at the kink ``|theta| = pi/2`` does not switch it back and forth; the parameters travel as one float array laid out as :data:`PARAMS`.
 
 The laws read ``(y, theta)``, which the image gives exactly as
 ``(h rho / f, phi)`` (:func:`..symbolic.directed.directed_feature`); the
@@ -137,17 +144,21 @@ def _omega_kernel():
     paper, samson, gvf, blf, ours = c["paper"], c["samson"], c["gvf"], c["blf"], c["ours"]
     b_uf, b_ur = c["bound_upper_forward"], c["bound_upper_reverse"]
     b_lf, b_lr = c["bound_lower_forward"], c["bound_lower_reverse"]
+    h_uf, h_ur = c["h_upper_forward"], c["h_upper_reverse"]
+    h_lf, h_lr = c["h_lower_forward"], c["h_lower_reverse"]
 
     @numba.njit(**JIT_OPTIONS)
-    def omega_of(ctrl, yv, th, p):
-        """(omega, ok): ok is False where the law is undefined (the paper's beyond |theta| = pi/2);
-        the barrier law at or beyond its barrier takes its clipped limit, -sign(y s) omega_max."""
+    def omega_of(ctrl, yv, th, p, mem):
+        """(omega, ok, mem): ok is False where the law is undefined (the paper's beyond
+        |theta| = pi/2); the barrier law at or beyond its barrier takes its clipped limit,
+        -sign(y s) omega_max. mem is ours' enforced barrier (0 none, 1/2 the upper limit's
+        forward/reverse one, 3/4 the lower limit's), kept while it is above -eps."""
         w_max = p[1]
         sv = p[0]
         thw = math.atan2(math.sin(th), math.cos(th))
         if ctrl == 0:
             if abs(thw) >= 0.5 * math.pi - p[19]:
-                return 0.0, False
+                return 0.0, False, mem
             w = paper(yv, thw, p[6], p[7], p[8], p[4], p[5], sv)
         elif ctrl == 1:
             w = samson(yv, th, p[9], p[10], sv)
@@ -156,7 +167,7 @@ def _omega_kernel():
         elif ctrl == 3:
             bb = p[3] if yv >= 0.0 else -p[2]
             if abs(yv) >= bb:  # at or past the barrier: the clipped law's limit there
-                return -w_max if yv * sv > 0.0 else w_max, True
+                return -w_max if yv * sv > 0.0 else w_max, True, mem
             w = blf(yv, thw, p[13], p[14], bb, sv)
         else:
             w = ours(yv, thw, p[15], p[16], sv)
@@ -164,20 +175,42 @@ def _omega_kernel():
             hi = p[3] - p[18]
             r = sv / w_max
             st = math.sin(thw)
-            ct = math.cos(thw)
-            if st > 1e-12:
-                if ct >= 0.0:
+            eps = 0.5 * p[18] + 1e-9  # hysteresis: half the margin
+            if st > 1e-12:  # moving towards the upper limit
+                hf = h_uf(yv, thw, lo, hi, r, p[17], w_max)
+                hr = h_ur(yv, thw, lo, hi, r, p[17], w_max)
+                if mem == 1 and hf >= -eps:
+                    fwd = True
+                elif mem == 2 and hr >= -eps:
+                    fwd = False
+                else:  # the nominal's turn if its barrier holds, else the larger barrier
+                    fwd = w <= 0.0
+                    if (hf if fwd else hr) < 0.0:
+                        fwd = hf >= hr
+                mem = 1 if fwd else 2
+                if fwd:
                     w = min(w, b_uf(yv, thw, lo, hi, r, p[17], w_max))
                 else:
                     w = max(w, b_ur(yv, thw, lo, hi, r, p[17], w_max))
-            elif st < -1e-12:
-                if ct >= 0.0:
+            elif st < -1e-12:  # towards the lower limit
+                hf = h_lf(yv, thw, lo, hi, r, p[17], w_max)
+                hr = h_lr(yv, thw, lo, hi, r, p[17], w_max)
+                if mem == 3 and hf >= -eps:
+                    fwd = True
+                elif mem == 4 and hr >= -eps:
+                    fwd = False
+                else:
+                    fwd = w >= 0.0
+                    if (hf if fwd else hr) < 0.0:
+                        fwd = hf >= hr
+                mem = 3 if fwd else 4
+                if fwd:
                     w = max(w, b_lf(yv, thw, lo, hi, r, p[17], w_max))
                 else:
                     w = min(w, b_lr(yv, thw, lo, hi, r, p[17], w_max))
         if not math.isfinite(w):
-            return 0.0, False
-        return min(w_max, max(-w_max, w)), True
+            return 0.0, False, mem
+        return min(w_max, max(-w_max, w)), True, mem
 
     return omega_of
 
@@ -201,7 +234,7 @@ def omega(ctrl: int, y_: float, theta_: float, p: np.ndarray) -> tuple[float, bo
         paper's at ``|theta| >= pi/2``). The barrier law at or beyond its
         barrier takes the limit of its clipped form, ``-sign(y s) omega_max``.
     """
-    w, ok = _omega_kernel()(ctrl, y_, theta_, p)
+    w, ok, _ = _omega_kernel()(ctrl, y_, theta_, p, 0)
     return float(w), bool(ok)
 
 
@@ -225,7 +258,7 @@ def omega_numpy(ctrl: int, y_: np.ndarray, theta_: np.ndarray, p: np.ndarray) ->
     fn = _omega_kernel()
     out = np.empty(np.shape(y_))
     for i, (yy, tt) in enumerate(zip(np.ravel(y_), np.ravel(theta_), strict=True)):
-        w, ok = fn(ctrl, float(yy), float(tt), p)
+        w, ok, _ = fn(ctrl, float(yy), float(tt), p, 0)
         out.flat[i] = w if ok else np.nan
     return out
 

@@ -112,6 +112,7 @@ def _kernels():
             th = th0[k]
             c = ctrl[k]
             status = 0
+            mem = 0
             last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
             w_peak = 0.0
             lo = yv
@@ -119,13 +120,14 @@ def _kernels():
             for j in range(peaks.shape[1]):
                 peaks[k, j] = 0.0
             for i in range(nsteps):
-                w1, ok1 = omega_of(c, yv, th, p)
+                w1, ok1, mem_new = omega_of(c, yv, th, p, mem)
                 d1 = s * math.sin(th)
-                w2, ok2 = omega_of(c, yv + 0.5 * dt * d1, th + 0.5 * dt * w1, p)
+                w2, ok2, _ = omega_of(c, yv + 0.5 * dt * d1, th + 0.5 * dt * w1, p, mem_new)
                 d2 = s * math.sin(th + 0.5 * dt * w1)
-                w3, ok3 = omega_of(c, yv + 0.5 * dt * d2, th + 0.5 * dt * w2, p)
+                w3, ok3, _ = omega_of(c, yv + 0.5 * dt * d2, th + 0.5 * dt * w2, p, mem_new)
                 d3 = s * math.sin(th + 0.5 * dt * w2)
-                w4, ok4 = omega_of(c, yv + dt * d3, th + dt * w3, p)
+                w4, ok4, _ = omega_of(c, yv + dt * d3, th + dt * w3, p, mem_new)
+                mem = mem_new
                 d4 = s * math.sin(th + dt * w3)
                 if not (ok1 and ok2 and ok3 and ok4):
                     status = 1
@@ -203,6 +205,7 @@ def _kernels():
             prev = 0.0
             buf = np.zeros(latency + 1)
             th_est = 0.0
+            mem = 0
             for j in range(peaks.shape[1]):
                 peaks[k, j] = 0.0
             for i in range(nframes):
@@ -220,7 +223,7 @@ def _kernels():
                 else:  # the heading tracked continuously (Samson's law needs it unwrapped)
                     dph = ph - th_est
                     th_est += math.atan2(math.sin(dph), math.cos(dph))
-                w, ok = omega_of(c, y_m, th_est, p)
+                w, ok, mem = omega_of(c, y_m, th_est, p, mem)
                 if not ok:
                     status = 1
                     break
@@ -520,8 +523,10 @@ def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
         if out_i[k, 0] != OK:
             continue
 
-        def rhs(_t, q, c=int(ctrl[k])):
-            w, _ok = fn(c, q[0], q[1], p)
+        mem = [0]
+
+        def rhs(_t, q, c=int(ctrl[k]), mem=mem):
+            w, _ok, mem[0] = fn(c, q[0], q[1], p, mem[0])
             return [s * math.sin(q[1]), w]
 
         def parallel(_t, q):  # y' = s sin(theta) = 0: the extremes of y, located exactly
@@ -572,20 +577,21 @@ def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, 
     out = np.full((n + 1, 5), np.nan)
     q = np.array([0.0, y0, th0])
 
-    def rhs(q):
-        w, ok = fn(ctrl, q[1], q[2], p)
-        return np.array([s * math.cos(q[2]), s * math.sin(q[2]), w]), w, ok
+    def rhs(q, mem):
+        w, ok, mem = fn(ctrl, q[1], q[2], p, mem)
+        return np.array([s * math.cos(q[2]), s * math.sin(q[2]), w]), w, ok, mem
 
     last = n
+    mem = 0
     for i in range(n + 1):
-        k1, w, ok = rhs(q)
+        k1, w, ok, mem = rhs(q, mem)
         out[i] = (i * dt, q[0], q[1], q[2], w)
         if not ok or i == n:
             last = i
             break
-        k2 = rhs(q + dt / 2 * k1)[0]
-        k3 = rhs(q + dt / 2 * k2)[0]
-        k4 = rhs(q + dt * k3)[0]
+        k2 = rhs(q + dt / 2 * k1, mem)[0]
+        k3 = rhs(q + dt / 2 * k2, mem)[0]
+        k4 = rhs(q + dt * k3, mem)[0]
         q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     out = out[: last + 1]
     return {k: out[:, i] for i, k in enumerate(("t", "x", "y", "theta", "omega"))}
