@@ -520,7 +520,8 @@ def _cmd_direction(args: argparse.Namespace) -> int:
     for r in study.noisy:
         print(
             f"{r.name:<10} {100 * r.in_band_fraction:>8.2f}% {r.violations:>10d} "
-            f"{r.violations_inside_margin:>13d} {r.sign_changes:>12d} {r.worst_sign_changes:>9d}"
+            f"{r.violations_inside_margin:>13d} {r.sign_changes:>12d} {r.chattering:>10d} "
+            f"{r.worst_chattering:>9d}"
         )
     ref = study.reference
     if ref["median_ratio"] is not None:

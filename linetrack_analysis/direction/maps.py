@@ -158,6 +158,7 @@ def _kernels():
             out_f[k, 5] = hi
             out_i[k, 0] = status
             out_i[k, 1] = 0
+            out_i[k, 2] = 0
 
     @numba.njit(**JIT_OPTIONS)
     def mix(z):
@@ -202,6 +203,7 @@ def _kernels():
             lo = yv
             hi = yv
             flips = 0
+            big = 0
             prev = 0.0
             buf = np.zeros(latency + 1)
             th_est = 0.0
@@ -233,6 +235,8 @@ def _kernels():
                 thw = math.atan2(math.sin(th), math.cos(th))
                 if abs(thw) > 0.75 * math.pi and w_app * prev < 0.0:
                     flips += 1
+                    if min(abs(w_app), abs(prev)) >= 0.1 * p[1]:
+                        big += 1
                 if w_app != 0.0:
                     prev = w_app
                 # the exact arc over the frame, and its extremes of y (where sin(theta) = 0)
@@ -269,6 +273,7 @@ def _kernels():
             out_f[k, 5] = hi
             out_i[k, 0] = status
             out_i[k, 1] = flips
+            out_i[k, 2] = big
 
     return continuous, sampled
 
@@ -297,11 +302,11 @@ def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
     tuple of numpy.ndarray
         ``(floats, ints, peaks)``: per lane final ``y``, ``theta``, the last
         time outside the band (-1: never), peak ``|omega|``, least and
-        largest ``y``; status and (0) sign changes; the tail's window peaks.
+        largest ``y``; status, and (0, 0) sign changes (all, large); the tail's window peaks.
     """
     continuous, _ = _kernels()
     n = len(y0)
-    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 2), dtype=np.int64)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
     peaks = np.zeros((n, WINDOWS))
     band_y, band_th = _bands(p)
     continuous(
@@ -334,13 +339,14 @@ def run_sampled(ctrl, y0, th0, lane_id, p, horizon: float, settings):
     Returns
     -------
     tuple of numpy.ndarray
-        As :func:`run_continuous`; the second integer column counts the sign
-        changes of ``omega`` near the reversed heading.
+        As :func:`run_continuous`; the second and third integer columns count
+        the sign changes of ``omega`` near the reversed heading: all, and those
+        between inputs of at least 10 % of ``omega_max`` on both sides.
     """
     _, sampled = _kernels()
     frame_rate, latency, noise, spacing, seed = settings
     n = len(y0)
-    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 2), dtype=np.int64)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
     peaks = np.zeros((n, WINDOWS))
     band_y, band_th = _bands(p)
     sampled(
@@ -379,6 +385,8 @@ class MapResult:
         The record's length each lane was judged on [s].
     flips : numpy.ndarray
         Sign changes of ``omega`` near the reversed heading (sampled loop only).
+    large_flips : numpy.ndarray
+        Those between inputs of at least 10 % of ``omega_max`` on both sides: chattering.
     """
 
     ctrl: np.ndarray
@@ -395,6 +403,7 @@ class MapResult:
     growth_rate: np.ndarray
     horizon: np.ndarray
     flips: np.ndarray
+    large_flips: np.ndarray
 
 
 def run_map(
@@ -432,7 +441,7 @@ def run_map(
     th0 = np.asarray(th0, dtype=float)
     lane_id = np.arange(n, dtype=np.int64) if pose_id is None else np.asarray(pose_id, np.int64)
     out_f = np.zeros((n, 6))
-    out_i = np.zeros((n, 2), dtype=np.int64)
+    out_i = np.zeros((n, 3), dtype=np.int64)
     peaks = np.zeros((n, WINDOWS))
     look = np.full(n, float(horizon))
     chunk = int(get_default("direction.chunk"))
@@ -479,6 +488,7 @@ def run_map(
         growth_rate=rate,
         horizon=look,
         flips=out_i[:, 1],
+        large_flips=out_i[:, 2],
     )
 
 

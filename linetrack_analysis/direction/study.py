@@ -111,6 +111,11 @@ class NoisyFigures(Record):
         Sign changes of ``omega`` with the heading within 45 degrees of reversed, all runs.
     worst_sign_changes : int
         The most in one run.
+    chattering : int
+        The sign changes between inputs of at least 10 % of ``omega_max`` on both
+        sides (an actuator slammed from one side to the other), all runs.
+    worst_chattering : int
+        The most in one run.
     """
 
     name: str
@@ -120,6 +125,8 @@ class NoisyFigures(Record):
     violations_inside_margin: int
     sign_changes: int
     worst_sign_changes: int
+    chattering: int
+    worst_chattering: int
 
 
 @dataclass(frozen=True)
@@ -405,6 +412,8 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
                 violations_inside_margin=int((viol & feas_m).sum()),
                 sign_changes=int(r.flips.sum()),
                 worst_sign_changes=int(r.flips.max()) if r.flips.size else 0,
+                chattering=int(r.large_flips.sum()),
+                worst_chattering=int(r.large_flips.max()) if r.large_flips.size else 0,
             )
         )
     reference = _reference(
@@ -545,7 +554,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
         [
             "controller", "y0", "theta0", "feasible", "outcome", "violated", "settling_time",
             "path_length", "peak_omega", "y_low", "y_high", "look_horizon",
-            "camera_outcome", "camera_violated", "camera_sign_changes",
+            "camera_outcome", "camera_violated", "camera_sign_changes", "camera_chattering",
         ]
     )  # fmt: skip
     s = float(study.params[0])
@@ -570,6 +579,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
                 nres.outcome[k],
                 int(nviol),
                 int(nres.flips[k]),
+                int(nres.large_flips[k]),
             ]
         )
     from ..files import atomic_write
