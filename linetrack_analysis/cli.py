@@ -439,11 +439,9 @@ def _cmd_codegen(args: argparse.Namespace) -> int:
 def _direction_scenario(path: str | None):
     if path is not None:
         return _scenario(path)
-    from importlib import resources
+    from .publish.results import direction_scenario
 
-    packaged = resources.files("linetrack_analysis").joinpath("scenarios/direction.toml")
-    with resources.as_file(packaged) as p:
-        return _scenario(str(p))
+    return direction_scenario()
 
 
 def _run_direction(scenario):
@@ -571,6 +569,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     print("report: the robustness studies", file=sys.stderr, flush=True)
     rob = _robustness_with_progress(scenario, robustness.RobustnessConfig())
     paths += _write_outputs(out / "robustness", {"robustness.json": rob}, rob.plots())
+    print("report: the directed-line study (Section VII)", file=sys.stderr, flush=True)
+    from .direction.study import verdicts as direction_verdicts
+    from .publish.results import direction_scenario
+
+    dirstudy = _run_direction(direction_scenario())
+    paths += _write_direction(dirstudy, out / "direction")
     if not args.skip_notebooks:
         import tempfile
 
@@ -582,10 +586,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
             "linearization": lin.to_json(),
             "sweep": result.summary().to_json(),
             "robustness_verdicts": robustness.report.verdicts(rob),
+            "direction_verdicts": direction_verdicts(dirstudy),
             "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
         }
         with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
-            results.store(Path(stored), sweep=result, robustness=rob)  # each runs once
+            results.store(Path(stored), sweep=result, robustness=rob, direction=dirstudy)
             previous = os.environ.get(results.ENV)
             os.environ[results.ENV] = stored
             try:

@@ -84,6 +84,8 @@ DEFAULTS: dict[str, Any] = {
     "direction.reference_atol": 1e-12,
     "direction.violation_tol": 1e-5,
     "direction.validate": 40,
+    # a bounded run still outside the band is looked at again up to this many horizons
+    "direction.bounded_max_look": 4.0,
     # -- robustness studies: CVODES tolerances of their continuous loops
     "robustness.rtol": 1e-9,
     "robustness.atol": 1e-11,

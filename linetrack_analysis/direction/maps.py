@@ -24,7 +24,9 @@ Each lane records the window peaks of its tail (the amplitude
 ``max(|y| / band_y, |theta| / band_theta)``), classified by
 :func:`..numeric.outcome.classify_peaks_batch`; lanes whose fate is not
 settled are run again over a record twice as long, up to
-``outcome.max_look`` horizons (:func:`run_map`).
+``outcome.max_look`` horizons; so are bounded runs still outside the band (a
+run may be mid-manoeuvre when its first record ends), up to
+``direction.bounded_max_look`` horizons (:func:`run_map`).
 """
 
 from __future__ import annotations
@@ -461,11 +463,14 @@ def run_map(
 
     run(np.arange(n), float(horizon))
     max_look = float(get_default("outcome.max_look"))
+    bounded_look = float(get_default("direction.bounded_max_look"))
     while True:
         outcome, rate = _classify(out_i, peaks, look)
-        again = np.nonzero(unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon))[
-            0
-        ]
+        # a bounded run still outside the band may be mid-manoeuvre: look again, a few times
+        outside = (outcome == "bounded") & (peaks[:, -1] > 1.0)
+        outside &= look * 2 <= bounded_look * horizon
+        again = unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon)
+        again = np.nonzero(again | outside)[0]
         if again.size == 0:
             break
         look[again] *= 2

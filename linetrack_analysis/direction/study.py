@@ -42,10 +42,12 @@ __all__ = [
     "DirectionError",
     "DirectionStudy",
     "NoisyFigures",
+    "camera_bounds",
     "camera_limit",
     "effective_limits",
     "grid_poses",
     "run_direction",
+    "verdicts",
     "write_maps_csv",
 ]
 
@@ -227,6 +229,38 @@ def camera_limit(scenario: Scenario) -> float | None:
     u0, u1, v0, v1 = scenario.sensor.bounds
     r = min(-u0, u1, -v0, v1)
     return scenario.h * r / scenario.f
+
+
+def camera_bounds(scenario: Scenario, theta) -> tuple[np.ndarray, np.ndarray]:
+    r"""The offsets at which the line is in a rectangular image, by heading (Eqs. 3, 5).
+
+    The line's image is :math:`n \cdot p = \rho` with :math:`n = (-\sin\varphi,
+    \cos\varphi)`, :math:`\varphi = \theta` and :math:`\rho = f y / h` (proofs
+    ``feature_rho``, ``feature_phi``); it crosses the image rectangle exactly
+    while :math:`\rho` lies between the least and the largest :math:`n \cdot c`
+    over the rectangle's corners :math:`c`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With a ``[sensor]``.
+    theta : numpy.ndarray
+        Headings relative to the line [rad].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(y_low, y_high)`` [m] for each heading.
+    """
+    if scenario.sensor is None:
+        raise DirectionError("sensor.resolution: camera_bounds needs a [sensor]")
+    u0, u1, v0, v1 = scenario.sensor.bounds
+    th = np.asarray(theta, dtype=float)[..., None]
+    cu = np.array([u0, u1, u0, u1])
+    cv = np.array([v0, v0, v1, v1])
+    proj = -np.sin(th) * cu + np.cos(th) * cv
+    scale = scenario.h / scenario.f
+    return scale * proj.min(axis=-1), scale * proj.max(axis=-1)
 
 
 def effective_limits(scenario: Scenario) -> tuple[float, float]:
@@ -585,3 +619,62 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
     from ..files import atomic_write
 
     atomic_write(path, buf.getvalue())
+
+
+def verdicts(study: DirectionStudy) -> list[str]:
+    """The study's findings as sentences, every number from the study (Section VII; Eqs. 10, 14).
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study.
+
+    Returns
+    -------
+    list of str
+        Markdown bullet lines: the feasible set, ours against the best other
+        controller, the paper's law, the camera loop and the least time.
+    """
+    lim = study.limits
+    ours = study.row("ours")
+    others = [r for r in study.controllers if not r.ours]
+    best = max(others, key=lambda r: r.converged_fraction)
+    paper = study.row("paper")
+    n_ours = next(r for r in study.noisy if r.ours)
+    n_best = max((r for r in study.noisy if not r.ours), key=lambda r: r.in_band_fraction)
+    proved = sum(p["ok"] for p in study.proofs)
+
+    def pct(x: float) -> str:
+        return f"{100 * x:.2f} %"
+
+    lines = [
+        f"- Between y = {lim['y_min_effective']:g} m and {lim['y_max_effective']:g} m at "
+        f"|omega| <= {lim['omega_max']:g} rad/s (turning radius {lim['turning_radius']:.3g} m), "
+        f"{pct(study.feasible_fraction)} of the {study.grid['poses']} initial poses can keep the "
+        f"limits at all (the feasible set, in closed form); {proved} of {len(study.proofs)} "
+        "claims are proved in sympy.",
+        f"- Ours converges from {pct(ours.converged_fraction)} of the feasible poses with "
+        f"{ours.violations} limit crossings (median settling {ours.median_settling_time:.3g} s, "
+        f"worst {ours.worst_settling_time:.3g} s, peak |omega| {ours.peak_omega:.3g} rad/s); "
+        f"the best other, {best.name}, from {pct(best.converged_fraction)} with "
+        f"{best.violations} crossings.",
+        f"- The paper's law (14) is defined only for |theta| < pi/2: it converges within the "
+        f"limits from {pct(paper.converged_fraction)} of the feasible poses.",
+        f"- With pixel noise and {study.noise['latency_frames']} frame of latency, ours holds the "
+        f"band from {pct(n_ours.in_band_fraction)} of the feasible poses and crosses no limit "
+        f"from the {study.noise['feasible_inside_margin']} poses feasible inside its margin of "
+        f"{100 * study.noise['ours_margin']:.3g} cm ({n_ours.violations_inside_margin} crossings; "
+        f"{n_ours.violations} from the thin band nearer the feasible set's edge, where an input "
+        f"one frame late comes too late), with {n_ours.chattering} chattering reversals near the "
+        f"reversed heading; {n_best.name}: {pct(n_best.in_band_fraction)}, "
+        f"{n_best.violations_inside_margin} crossings from inside that margin, "
+        f"{n_best.chattering} reversals.",
+    ]
+    ref = study.reference
+    if ref["median_ratio"] is not None:
+        lines.append(
+            f"- The minimum-time reference (CasADi, IPOPT) on {ref['solved']} sample poses: ours "
+            f"takes {ref['median_ratio']:.3g} times the least time (median), "
+            f"{ref['worst_ratio']:.3g} times at worst: the price of a law with a proof."
+        )
+    return lines

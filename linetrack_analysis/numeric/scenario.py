@@ -175,8 +175,8 @@ DIRECTION_DEFAULTS: dict[str, float | int] = {
     "frame_rate": 30.0,
     "latency_frames": 1,
     "seed": 20261214,
-    "mpc_n_y": 5,
-    "mpc_n_theta": 12,
+    "mpc_n_y": 3,
+    "mpc_n_theta": 8,
 }
 
 

@@ -333,6 +333,9 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
     verdict_lines = facts.get("robustness_verdicts") or []
     if verdict_lines:  # latency first: the practical headline
         text += ["", "**Robustness of the claim** (chapter 7):", "", *verdict_lines]
+    direction_lines = facts.get("direction_verdicts") or []
+    if direction_lines:
+        text += ["", "**Section VII, a directed line** (chapter 9):", "", *direction_lines]
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
     fig4 = facts.get("fig4")

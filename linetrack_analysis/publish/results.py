@@ -16,7 +16,14 @@ import pickle
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ENV", "paper_robustness", "paper_sweep", "store"]
+__all__ = [
+    "ENV",
+    "direction_scenario",
+    "direction_study",
+    "paper_robustness",
+    "paper_sweep",
+    "store",
+]
 
 #: The environment variable naming the folder of stored results (set by ``linetrack report``).
 ENV = "LINETRACK_RESULTS"
@@ -31,7 +38,9 @@ def _stored(name: str) -> Any | None:
         return pickle.load(fh)
 
 
-def store(folder: Path, *, sweep: Any = None, robustness: Any = None) -> None:
+def store(
+    folder: Path, *, sweep: Any = None, robustness: Any = None, direction: Any = None
+) -> None:
     """Store results for the chapters of one report run (no equation).
 
     Parameters
@@ -42,8 +51,10 @@ def store(folder: Path, *, sweep: Any = None, robustness: Any = None) -> None:
         The default sweep.
     robustness : RobustnessReport, optional
         The robustness studies.
+    direction : DirectionStudy, optional
+        The directed-line study of the packaged ``direction.toml``.
     """
-    for name, value in (("sweep", sweep), ("robustness", robustness)):
+    for name, value in (("sweep", sweep), ("robustness", robustness), ("direction", direction)):
         if value is not None:
             with (folder / f"{name}.pickle").open("wb") as fh:
                 pickle.dump(value, fh)
@@ -75,3 +86,33 @@ def paper_robustness():
     from ..robustness import RobustnessConfig, run_all
 
     return _stored("robustness") or run_all(paper_scenario(), RobustnessConfig())
+
+
+def direction_scenario():
+    """The packaged ``scenarios/direction.toml``: the paper's robot between two limits (Eq. 10).
+
+    Returns
+    -------
+    Scenario
+        The default scenario of ``linetrack direction``.
+    """
+    from importlib import resources
+
+    from ..numeric.scenario import load_scenario
+
+    packaged = resources.files("linetrack_analysis").joinpath("scenarios/direction.toml")
+    with resources.as_file(packaged) as path:
+        return load_scenario(path)
+
+
+def direction_study():
+    """The directed-line study of the packaged scenario (Section VII; Eqs. 1, 3, 5, 10, 14).
+
+    Returns
+    -------
+    DirectionStudy
+        The stored result of the report run, or a fresh one.
+    """
+    from ..direction.study import run_direction
+
+    return _stored("direction") or run_direction(direction_scenario())

@@ -600,6 +600,14 @@ def proofs() -> tuple[Proof, ...]:
     )
     J0 = _jacobian_at("ours", {y: 0, theta: 0}).subs(s, s_pos)
     Jpi = _jacobian_at("ours", {y: 0, theta: sp.pi}).subs(s, s_pos)
+    lam_ = sp.Symbol("lambda")
+    cp = sp.factor(J0.charpoly(lam_).as_expr())
+    add(
+        "ours_poles",
+        "ours: the linearisation at the goal has the poles -k_d and -k_e s (the course and the heading)",
+        _is_zero(sp.expand(cp - (lam_ + k_d) * (lam_ + k_e * s_pos))),
+        cp,
+    )
     add(
         "ours_equilibria",
         "ours: (0, 0) is locally exponentially stable; the reversed heading (0, pi) is unstable "

@@ -1,0 +1,325 @@
+"""Section VII, problem 1: the directed line's proofs, laws, feasible set, maps and command."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import sympy as sp
+from conftest import ROOT
+from hypothesis import given
+from hypothesis import strategies as st
+
+from linetrack_analysis.direction import laws, maps, study
+from linetrack_analysis.direction.reference import minimum_time
+from linetrack_analysis.numeric.scenario import ScenarioError, load_scenario, scenario_from_dict
+from linetrack_analysis.symbolic import directed
+from linetrack_analysis.symbolic.symbols import K1, K2, K3, f, h, s, theta, y
+
+DIRECTION_TOML = ROOT / "linetrack_analysis" / "scenarios" / "direction.toml"
+LIMITS = {"y_min": -1.0, "y_max": 1.5, "omega_max": 1.25}
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario(DIRECTION_TOML)
+
+
+@pytest.fixture(scope="module")
+def params(scenario):
+    return laws.parameters(scenario, LIMITS["y_min"], LIMITS["y_max"])
+
+
+@pytest.fixture(scope="module")
+def small_study():
+    sc = scenario_from_dict(
+        {
+            "name": "small",
+            "limits": LIMITS,
+            "direction": {"n_y": 12, "n_theta": 24, "mpc_n_y": 1, "mpc_n_theta": 2},
+        }
+    )
+    return study.run_direction(sc)
+
+
+# -- proofs ------------------------------------------------------------------------------------
+
+
+def test_every_claim_is_proved():
+    proofs = directed.proofs()
+    assert len(proofs) >= 25
+    assert all(p.ok for p in proofs), [p.name for p in proofs if not p.ok]
+
+
+def test_the_proof_checks_can_fail():
+    # the zero test rejects a residual that is not zero
+    assert not directed._is_zero(sp.sin(theta) ** 2 + sp.cos(theta) ** 2 - 1 + y / 1000)
+    # Samson's V' with a wrong sign on the heading term is not -k3 s theta^2
+    wrong = directed.k2 * s * y * sp.sin(theta) / theta - directed.k3 * s * theta
+    Vs = directed.k2 * y**2 / 2 + theta**2 / 2
+    dV = sp.diff(Vs, y) * s * sp.sin(theta) + sp.diff(Vs, theta) * wrong
+    assert not directed._is_zero(dV + directed.k3 * s * theta**2)
+    # a node with a positive trace is not Hurwitz
+    assert not directed._hurwitz_2(sp.Matrix([[0, 1], [-1, 1]]))
+
+
+def test_the_chart_is_the_papers_on_the_forward_half_plane():
+    ch = directed.chart_relation()
+    assert ch["residual_c1"] == 0 and ch["residual_c3"] == 0
+
+
+# -- compiled laws against their sympy forms -----------------------------------------------------
+
+
+@given(
+    y_=st.floats(-0.95, 1.45),
+    th=st.floats(-3.1, 3.1),
+)
+def test_compiled_laws_match_sympy(params, y_, th):
+    p = dict(zip(laws.PARAMS, params, strict=True))
+    w_max = p["omega_max"]
+    subs = {
+        s: p["s"],
+        y: y_,
+        theta: th,
+        f: p["f"],
+        h: p["h"],
+        K1: p["K1"],
+        K2: p["K2"],
+        K3: p["K3"],
+    }
+    cases = {
+        "samson": {directed.k2: p["samson_k2"], directed.k3: p["samson_k3"]},
+        "gvf": {directed.k_e: p["gvf_ke"], directed.k_d: p["gvf_kd"]},
+        "blf": {
+            directed.k_b: p["blf_k"],
+            directed.k_h: p["blf_kh"],
+            directed.b: p["y_max"] if y_ >= 0 else -p["y_min"],
+        },
+    }
+    if abs(th) < math.pi / 2 - 0.05:
+        cases["paper"] = {}
+    for name, extra in cases.items():
+        expected = float(directed.law(name).subs({**subs, **extra}).evalf())
+        expected = min(w_max, max(-w_max, expected))
+        got, ok = laws.omega(laws.CONTROLLER_NAMES.index(name), y_, th, params)
+        assert ok
+        assert got == pytest.approx(expected, rel=1e-9, abs=1e-9), name
+
+
+@given(y_=st.floats(-0.999, 1.499), th=st.floats(-math.pi, math.pi))
+def test_ours_filter_keeps_the_barrier_condition_within_the_actuator(params, y_, th):
+    """Wherever the state is feasible, ours' input is within |omega| <= omega_max and gives
+    dh/dt >= -alpha h on one barrier of the limit it moves towards that is non-negative."""
+    p = dict(zip(laws.PARAMS, params, strict=True))
+    R = p["s"] / p["omega_max"]
+    hu, hl = laws.barrier_values(np.array([y_]), np.array([th]), p["y_min"], p["y_max"], R)
+    if hu[0] <= 0 or hl[0] <= 0:
+        return
+    w, ok = laws.omega(laws.CONTROLLER_NAMES.index("ours"), y_, th, params)
+    assert ok and abs(w) <= p["omega_max"] + 1e-12
+    br = directed.barrier_branches()
+    sub = {
+        y: y_,
+        theta: th,
+        directed.y_min: p["y_min"],
+        directed.y_max: p["y_max"],
+        directed.R: R,
+        s: p["s"],
+    }
+    side = "upper" if math.sin(th) > 0 else "lower"
+    if abs(math.sin(th)) < 1e-9:
+        return
+    held = []
+    for branch in ("forward", "reverse"):
+        hb = br[f"{side}_{branch}"]
+        hval = float(hb.subs(sub))
+        rate = float((sp.diff(hb, y) * s * sp.sin(theta) + sp.diff(hb, theta) * w).subs(sub))
+        if hval >= 0:
+            held.append(rate >= -p["ours_alpha"] * hval - 1e-9)
+    assert any(held)
+
+
+# -- the feasible set ----------------------------------------------------------------------------
+
+
+def _escape_keeps_limits(y0, th0, y_min, y_max, R, s_=0.5):
+    """Brute force: turn at the rate limit, either way, until parallel; does either keep the limits?"""
+    w_max = s_ / R
+    for sign in (-1.0, 1.0):
+        yv, tv = y0, th0
+        ok = True
+        for _ in range(20000):
+            if math.sin(tv) * math.sin(th0) <= 0 and tv != th0:
+                break
+            yv += s_ * math.sin(tv) * 1e-3
+            tv += sign * w_max * 1e-3
+            if not y_min < yv < y_max:
+                ok = False
+                break
+        if ok:
+            return True
+    return False
+
+
+@given(y_=st.floats(-0.99, 1.49), th=st.floats(-3.1, 3.1))
+def test_feasible_set_is_what_a_max_rate_turn_can_save(y_, th):
+    R = 0.4
+    hu, hl = laws.barrier_values(np.array([y_]), np.array([th]), -1.0, 1.5, R)
+    margin = min(hu[0], hl[0])
+    if abs(margin) < 5e-3 or abs(math.sin(th)) < 1e-3:
+        return  # too close to the boundary for the brute force's step
+    assert (margin > 0) == _escape_keeps_limits(y_, th, -1.0, 1.5, R)
+
+
+def test_camera_limit_is_the_inscribed_circle():
+    robot = load_scenario(ROOT / "linetrack_analysis" / "scenarios" / "example_robot.toml")
+    cam = study.camera_limit(robot)
+    th = np.linspace(-math.pi, math.pi, 3601)
+    lo, hi = study.camera_bounds(robot, th)
+    assert cam == pytest.approx(min(hi.min(), -lo.max()), rel=1e-9)
+    assert robot.h * robot.sensor.resolution[1] / 2 / robot.f == pytest.approx(cam)
+
+
+# -- the maps ------------------------------------------------------------------------------------
+
+
+def test_ours_converges_from_every_feasible_pose_without_crossing(small_study):
+    ours = small_study.row("ours")
+    assert ours.converged_fraction == 1.0 and ours.violations == 0
+    assert small_study.ours_guarantee and small_study.u_turn_possible
+    # the others do cross: the comparison can tell the difference
+    assert max(r.violations for r in small_study.controllers if not r.ours) > 0
+
+
+def test_a_start_outside_the_feasible_set_crosses(params):
+    # heading straight at the upper limit, closer to it than one turning radius
+    r = maps.run_map(np.array([4]), np.array([1.3]), np.array([math.pi / 2]), params, 20.0, dt=0.02)
+    assert r.y_high[0] > LIMITS["y_max"] + 1e-3
+
+
+def test_the_rk4_maps_agree_with_dop853(params):
+    y0 = np.array([0.2, -0.8, 1.2, 0.0])
+    th0 = np.array([3.0, -2.0, 0.8, -1.0])
+    for c in range(len(laws.CONTROLLER_NAMES)):
+        v = maps.validate(np.full(4, c), y0, th0, params, 20.0, 0.02)
+        if laws.CONTROLLER_NAMES[c] == "blf":
+            continue  # stiff at its barrier: its own, larger error is measured and used
+        assert v["max_state_error"] < 1e-6 and v["max_extreme_error"] < 1e-5, v
+
+
+def test_a_longer_look_is_taken_where_a_run_is_not_settled(params):
+    # ours mid-U-turn when a 4 s record ends: looked at again, and converged on the longer record
+    r = maps.run_map(np.array([4]), np.array([0.2]), np.array([3.0]), params, 4.0, dt=0.02)
+    assert r.horizon[0] > 4.0 and r.outcome[0] == "converged"
+
+
+def test_the_camera_loop_does_not_depend_on_the_chunking(params, monkeypatch):
+    y0 = np.linspace(-0.9, 1.4, 16)
+    th0 = np.linspace(-3.0, 3.0, 16)
+    ctrl = np.arange(16) % 5
+    settings = (30.0, 1, 0.004, 0.5, 11)
+    a = maps.run_map(ctrl, y0, th0, params, 6.0, sampled=settings)
+    from linetrack_analysis import defaults
+
+    monkeypatch.setitem(defaults.defaults, "direction.chunk", 3)
+    b = maps.run_map(ctrl, y0, th0, params, 6.0, sampled=settings)
+    assert np.array_equal(a.y_high, b.y_high) and np.array_equal(a.flips, b.flips)
+
+
+def test_the_minimum_time_bounds_ours(params):
+    band = 0.02 * 1.0, math.radians(2.0)
+    kw = dict(s=0.5, omega_max=1.25, y_min=-1.0, y_max=1.5, band_y=band[0], band_theta=band[1])
+    mt = minimum_time(0.3, -0.2, **kw)
+    tr = maps.trajectory(4, 0.3, -0.2, params, 30.0, 0.02)
+    amp = np.maximum(np.abs(tr["y"]) / band[0], np.abs(tr["theta"]) / band[1])
+    t_ours = tr["t"][np.nonzero(amp > 1)[0][-1] + 1]
+    assert mt.time is not None and 0 < mt.time < t_ours
+    # a pose outside the feasible set has no solution
+    assert minimum_time(1.45, 1.5, **kw).time is None
+
+
+def test_the_verdicts_quote_the_study(small_study):
+    text = "\n".join(study.verdicts(small_study))
+    ours = small_study.row("ours")
+    assert f"{100 * ours.converged_fraction:.2f} %" in text
+    assert f"{100 * small_study.feasible_fraction:.2f} %" in text
+
+
+# -- the command -----------------------------------------------------------------------------------
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "linetrack_analysis.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+    )
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value"),
+    [
+        ("limits", "y_min", 0.2),
+        ("limits", "y_max", -0.1),
+        ("limits", "omega_max", 0.0),
+        ("direction", "ours_kd", -1.0),
+        ("direction", "n_y", 1),
+    ],
+)
+def test_bad_limits_exit_2_naming_the_key(tmp_path, table, key, value):
+    data = {"limits": dict(LIMITS)}
+    data.setdefault(table, {})[key] = value
+    body = "\n".join(
+        f"[{t}]\n" + "\n".join(f"{k} = {v!r}" for k, v in kv.items()) for t, kv in data.items()
+    )
+    path = tmp_path / "bad.toml"
+    path.write_text(body + "\n")
+    out = tmp_path / "out"
+    run = _cli("direction", "--scenario", str(path), "--out", str(out))
+    assert run.returncode == 2
+    assert f"{table}.{key}" in run.stderr and repr(value) in run.stderr
+    assert not out.exists()
+    with pytest.raises(ScenarioError, match=f"{table}.{key}"):
+        load_scenario(path)
+
+
+def test_a_scenario_without_limits_exits_2(tmp_path):
+    path = tmp_path / "nolimits.toml"
+    path.write_text('name = "x"\n')
+    run = _cli("direction", "--scenario", str(path), "--out", str(tmp_path / "o"))
+    assert run.returncode == 2 and "limits.y_min" in run.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_direction_json_and_reproducible_csv(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(
+        "[limits]\ny_min = -1.0\ny_max = 1.5\nomega_max = 1.25\n"
+        "[direction]\nn_y = 6\nn_theta = 12\nmpc_n_y = 1\nmpc_n_theta = 1\n"
+    )
+    runs = []
+    for name in ("a", "b"):
+        run = _cli("direction", "--scenario", str(path), "--out", str(tmp_path / name), "--json")
+        assert run.returncode == 0, run.stderr
+        runs.append(json.loads(run.stdout))
+    data = runs[0]
+    assert 0 < data["feasible_fraction"] <= 1
+    assert {p["name"] for p in data["proofs"]} >= {"feature_rho", "u_turn", "ours_error"}
+    assert all(set(p) >= {"name", "ok"} for p in data["proofs"])
+    rows = {r["name"]: r for r in data["controllers"]}
+    assert set(rows) == set(laws.CONTROLLER_NAMES)
+    for r in rows.values():
+        assert set(r) >= {
+            "name", "ours", "converged_fraction", "violations", "median_settling_time",
+            "worst_settling_time", "peak_omega",
+        }  # fmt: skip
+    assert rows["ours"]["ours"] and not rows["gvf"]["ours"]
+    a = (tmp_path / "a" / "direction_maps.csv").read_bytes()
+    assert a == (tmp_path / "b" / "direction_maps.csv").read_bytes()
+    assert a.count(b"\n") == 1 + 5 * 6 * 12
