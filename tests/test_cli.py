@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from linetrack_analysis.cli import main
 
 
@@ -36,7 +38,16 @@ def test_check_table(capsys):
     assert "(7)" in out and "differs" in out and "typo" in out
 
 
-def test_report_writes_markdown_and_json(tmp_path):
+@pytest.fixture
+def small_direction(monkeypatch):
+    """The report's directed-line study on a coarse grid (the full one is chapter 9's)."""
+    from linetrack_analysis.numeric import scenario
+
+    for key, value in (("n_y", 8), ("n_theta", 16), ("mpc_n_y", 1), ("mpc_n_theta", 1)):
+        monkeypatch.setitem(scenario.DIRECTION_DEFAULTS, key, value)
+
+
+def test_report_writes_markdown_and_json(tmp_path, small_direction):
     out = tmp_path / "reports"
     assert main(["report", "--out", str(out), "--skip-notebooks"]) == 0
     md = (out / "verification.md").read_text()
@@ -49,9 +60,12 @@ def test_report_writes_markdown_and_json(tmp_path):
     assert (out / "sweep" / "sweep.csv").is_file() and (
         out / "simulation" / "summary.json"
     ).is_file()
+    direction = json.loads((out / "direction" / "direction.json").read_text())
+    assert direction["grid"]["poses"] == 8 * 16
+    assert next(r for r in direction["controllers"] if r["ours"])["violations"] == 0
 
 
-def test_report_is_reproducible(tmp_path):
+def test_report_is_reproducible(tmp_path, small_direction):
     for name in ("a", "b"):
         assert main(["report", "--out", str(tmp_path / name), "--skip-notebooks"]) == 0
     for fname in (
@@ -60,6 +74,8 @@ def test_report_is_reproducible(tmp_path):
         "robustness/robustness.json",
         "sweep/sweep.csv",
         "simulation/summary.json",
+        "direction/direction.json",
+        "direction/direction_maps.csv",
     ):
         assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
 

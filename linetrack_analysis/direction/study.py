@@ -166,7 +166,9 @@ class DirectionStudy(Record):
         The minimum-time reference on a sample: poses, feasible, and ours'
         settling time over the least time (median, worst).
     loops_per_second : dict
-        Throughput of the maps (continuous and camera loops).
+        Throughput of the maps (continuous and camera loops) in this run; not in
+        the JSON, which is byte-identical per input (``benchmarks/direction_maps.py``
+        measures speed).
     """
 
     scenario: str
@@ -182,7 +184,7 @@ class DirectionStudy(Record):
     noise: dict
     validation: dict
     reference: dict
-    loops_per_second: dict
+    loops_per_second: dict = field(metadata=INTERNAL)
     maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
     noisy_maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
     feasible: np.ndarray = field(metadata=INTERNAL, repr=False)
@@ -195,7 +197,7 @@ class DirectionStudy(Record):
         return all(p["ok"] for p in self.proofs)
 
     def row(self, name: str) -> ControllerFigures:
-        """The headline row of one controller.
+        """The headline row of one controller (no equation).
 
         Parameters
         ----------
