@@ -51,7 +51,8 @@ def _result_numbers(text: str) -> set[str]:
 def test_every_number_of_the_findings_is_printed_by_a_chapter():
     found = _section("What it found")
     robot = _section("From the paper to your robot").split("```", 1)[0]
-    findings = found[found.index("The numbers below") :] + robot
+    direction = _section("Section VII: a directed line").split("```", 1)[0]
+    findings = found[found.index("The numbers below") :] + robot + direction
     numbers = _result_numbers(findings)
     assert len(numbers) > 20  # the check has something to check
     outputs = _notebook_outputs()

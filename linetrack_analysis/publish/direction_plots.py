@@ -106,7 +106,9 @@ def plot_direction_paths(study: DirectionStudy) -> Figure:
         ax.axhline(0, color="0.5", lw=0.6)
         y0, th0 = runs["ours"]["y"][0], runs["ours"]["theta"][0]
         ax.plot([0], [y0], "ko", ms=4)
-        ax.set_title(f"{label}: y0 = {y0:.2f} m, theta0 = {math.degrees(th0):.0f} deg", fontsize=9)
+        ax.set_title(
+            f"{label}\n(y0 = {y0:.2f} m, theta0 = {math.degrees(th0):.0f} deg)", fontsize=9
+        )
         ax.set_xlabel("x [m]")
         span = hi - lo
         ax.set_ylim(lo - 0.25 * span, hi + 0.25 * span)

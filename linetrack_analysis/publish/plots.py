@@ -141,7 +141,7 @@ def caption_of(fig: Figure) -> str:
     """
     sup = fig._suptitle.get_text() if fig._suptitle is not None else ""
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
-    return "; ".join(t for t in [sup, *titles] if t) or "figure"
+    return "; ".join(t.replace("\n", " ") for t in [sup, *titles] if t) or "figure"
 
 
 def show(fig: Figure, caption: str | None = None) -> None:

@@ -496,11 +496,11 @@ def proofs() -> tuple[Proof, ...]:
         ok = _is_zero(rate.subs(omega, bound) + alpha * hb) and ok_margin and ok_slope
         add(
             f"filter_{key}",
-            f"{key.replace('_', ' ')}: omega {'<=' if upper else '>='} {bound} gives "
+            f"{key.replace('_', ' ')} barrier: omega {'<=' if upper else '>='} its bound gives "
             f"dh/dt >= -alpha h, and the bound lies within |omega| <= omega_max wherever h >= 0: "
             "the feasible set is invariant under the filtered law",
             ok,
-            f"margin to the actuator limit: {margin_h}",
+            f"bound {bound}; margin to the actuator limit: {margin_h}",
         )
     # Samson
     Vs = k2 * y**2 / 2 + theta**2 / 2
@@ -532,6 +532,14 @@ def proofs() -> tuple[Proof, ...]:
         "discontinuous at e = pi",
         _is_zero(e_dot + k_d * err),
         sp.simplify(e_dot),
+    )
+    Jg = sp.Matrix([s * sp.sin(theta), law("gvf", wrapped=err)]).jacobian([y, theta])
+    Jg = Jg.subs({y: 0, theta: 0}).applyfunc(sp.simplify).subs(s, s_pos)
+    add(
+        "gvf_equilibria",
+        "vector field: the origin is locally exponentially stable (the wrap is the identity there)",
+        _hurwitz_2(Jg),
+        Jg,
     )
     # barrier Lyapunov
     Vb = k_b / 2 * sp.log(b**2 / (b**2 - y**2)) + 1 - sp.cos(theta)
