@@ -181,8 +181,10 @@ def test_camera_limit_is_the_inscribed_circle():
     cam = study.camera_limit(robot)
     th = np.linspace(-math.pi, math.pi, 3601)
     lo, hi = study.camera_bounds(robot, th)
-    assert cam == pytest.approx(min(hi.min(), -lo.max()), rel=1e-9)
-    assert robot.h * robot.sensor.resolution[1] / 2 / robot.f == pytest.approx(cam)
+    circle = min(hi.min(), -lo.max())  # the inscribed circle: the line in view at every heading
+    assert circle == pytest.approx(robot.h * robot.sensor.resolution[1] / 2 / robot.f, rel=1e-9)
+    # the two measured points, spacing either side of the line's foot, stay inside that circle
+    assert cam**2 + robot.spacing**2 == pytest.approx(circle**2, rel=1e-9)
 
 
 # -- the maps ------------------------------------------------------------------------------------

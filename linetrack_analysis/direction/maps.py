@@ -25,8 +25,9 @@ Each lane records the window peaks of its tail (the amplitude
 :func:`..numeric.outcome.classify_peaks_batch`; lanes whose fate is not
 settled are run again over a record twice as long, up to
 ``outcome.max_look`` horizons; so are bounded runs still outside the band (a
-run may be mid-manoeuvre when its first record ends), up to
-``direction.bounded_max_look`` horizons (:func:`run_map`).
+run may be mid-manoeuvre when its first record ends) and runs that settle only
+inside the tail of their record, up to ``direction.bounded_max_look`` horizons
+(:func:`run_map`).
 """
 
 from __future__ import annotations
@@ -373,8 +374,8 @@ class MapResult:
     final_y, final_theta : numpy.ndarray
         The state at the end of the record.
     settling_time : numpy.ndarray
-        The last time outside the band (0 if it never entered; NaN if it
-        never left it, which does not happen from the grid).
+        The last time outside the band: 0 if the run never left it, the
+        record's end if it never entered it.
     peak_omega, y_low, y_high : numpy.ndarray
         Peak ``|omega|`` and the extremes of ``y``.
     status : numpy.ndarray
@@ -468,7 +469,9 @@ def run_map(
         outcome, rate = _classify(out_i, peaks, look)
         # a bounded run still outside the band may be mid-manoeuvre: look again, a few times
         outside = (outcome == "bounded") & (peaks[:, -1] > 1.0)
-        outside &= look * 2 <= bounded_look * horizon
+        # a run that settles only inside the tail of its record is judged on a longer one
+        late = (out_i[:, 0] == OK) & (out_f[:, 2] > 0.5 * look)
+        outside = (outside | late) & (look * 2 <= bounded_look * horizon)
         again = unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon)
         again = np.nonzero(again | outside)[0]
         if again.size == 0:

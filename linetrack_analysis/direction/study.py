@@ -9,15 +9,18 @@ strictly inside the effective limits, headings in :math:`(-\pi, \pi]`):
 2. every controller's continuous map (:func:`.maps.run_map`), checked against
    a tight DOP853 reference on sample lanes (:func:`.maps.validate`);
 3. the camera's loop with pixel noise and latency on the same grid, where ours
-   keeps a margin of ``2 s (latency + 1) / frame_rate + 3 sigma_y`` inside each
-   limit (``|dh/dt| <= 2 s``, proof ``barrier_rate_bound``, over the frames an
-   input is late and held; and the noise);
+   keeps a margin of ``2 s (latency + 1) / frame_rate + 3 (sigma_y + R sigma_theta)``
+   inside each limit (``|dh/dt| <= 2 s``, proof ``barrier_rate_bound``, over the
+   frames an input is late and held; and the noise on ``y`` and, through the
+   excursion term, on the heading);
 4. the minimum-time reference (:mod:`.reference`) on a sample of feasible poses.
 
 The effective limits are the tighter of ``[limits]`` and the camera's own:
 with a ``[sensor]``, the line stays in a circular view of radius ``r`` (the
 circle inscribed in the image, about the principal point) exactly while
-:math:`|y| < h r / f`, at every heading (proof ``camera_limit``).
+:math:`|y| < h r / f`, at every heading (proof ``camera_limit``), and the two
+points of Eq. (6), ``camera.spacing`` either side of the line's foot, while
+:math:`y^2 + \text{spacing}^2 < (h r / f)^2` (:func:`camera_limit`).
 
 It builds on Eqs. (1), (3), (5), (10) and (14).
 """
@@ -46,6 +49,7 @@ __all__ = [
     "camera_limit",
     "effective_limits",
     "grid_poses",
+    "held_in_band",
     "run_direction",
     "verdicts",
     "write_maps_csv",
@@ -213,7 +217,7 @@ class DirectionStudy(Record):
 
 
 def camera_limit(scenario: Scenario) -> float | None:
-    """The camera's own bound on ``|y|``: ``h r / f`` for the inscribed circle (Eqs. 3, 5).
+    """The camera's own bound on ``|y|`` at every heading, for the two points of Eq. (6) (Eqs. 3, 5, 6).
 
     Parameters
     ----------
@@ -223,14 +227,17 @@ def camera_limit(scenario: Scenario) -> float | None:
     Returns
     -------
     float or None
-        ``h r / f`` with ``r`` the distance from the principal point to the
-        nearest image edge [m]; None without a sensor (an unbounded image plane).
+        ``sqrt((h r / f)^2 - spacing^2)`` with ``r`` the distance from the
+        principal point to the nearest image edge: the two measured points,
+        ``camera.spacing`` either side of the foot of the line, stay inside
+        the inscribed circle [m]; None without a sensor (an unbounded image plane).
     """
     if scenario.sensor is None:
         return None
     u0, u1, v0, v1 = scenario.sensor.bounds
-    r = min(-u0, u1, -v0, v1)
-    return scenario.h * r / scenario.f
+    r = scenario.h * min(-u0, u1, -v0, v1) / scenario.f
+    # the two points of Eq. (6) lie +-spacing along the line from its foot: sqrt(y^2 + spacing^2) < r
+    return math.sqrt(max(0.0, r**2 - scenario.spacing**2))
 
 
 def camera_bounds(scenario: Scenario, theta) -> tuple[np.ndarray, np.ndarray]:
@@ -421,9 +428,12 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     latency = sn.latency_frames if sn is not None else dr.latency_frames
     noise = sn.noise_px if sn is not None else dr.noise
     sigma_y = scenario.h * noise / scenario.f / math.sqrt(2)
-    margin = 2 * scenario.s * (latency + 1) / frame_rate + 3 * sigma_y
+    # the heading from two points 2 spacing apart on the floor: sqrt(2) sigma over their distance
+    sigma_th = math.sqrt(2) * noise / (2 * scenario.spacing * scenario.f / scenario.h)
+    margin = 2 * scenario.s * (latency + 1) / frame_rate + 3 * (sigma_y + R * sigma_th)
+    margin = max(margin, dr.margin)
     p_noisy = p.copy()
-    p_noisy[laws.PARAMS.index("margin")] = max(margin, dr.margin)
+    p_noisy[laws.PARAMS.index("margin")] = margin
     settings = (frame_rate, latency, noise, scenario.spacing, dr.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
@@ -437,8 +447,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
         r = _subset(noisy, ctrl == i)
         depth = validation["controllers"][name]["violation_depth"]  # the arcs are exact
         viol = (r.y_high >= y_hi + depth) | (r.y_low <= y_lo - depth)
-        held = (r.outcome != "diverging") & (r.outcome != "left_domain") & (r.outcome != "failed")
-        held &= _tail_in_band(r)
+        held = held_in_band(r)
         noisy_rows.append(
             NoisyFigures(
                 name=name,
@@ -485,7 +494,8 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
             "latency_frames": latency,
             "noise": noise,
             "sigma_y": sigma_y,
-            "ours_margin": float(max(margin, dr.margin)),
+            "sigma_theta": sigma_th,
+            "ours_margin": float(margin),
             "feasible_inside_margin": int(feas_m.sum()),
         },
         validation=validation,
@@ -506,9 +516,25 @@ def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
     return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
 
 
-def _tail_in_band(res: maps.MapResult) -> np.ndarray:
-    """Whether each run stayed in the band over its whole tail (the settling time is before it)."""
-    return res.settling_time <= 0.5 * res.horizon
+def held_in_band(res: maps.MapResult) -> np.ndarray:
+    """Whether each run entered the band before the tail of its record and stayed (Eq. 10).
+
+    With noise a run keeps a floor and its tail's growth rate is noise, so the
+    camera loop is judged by this: settled by the middle of its (possibly
+    longer-looked) record, not diverging, law defined.
+
+    Parameters
+    ----------
+    res : MapResult
+        A map.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` bool.
+    """
+    ok = (res.outcome != "diverging") & (res.outcome != "left_domain") & (res.outcome != "failed")
+    return ok & (res.settling_time <= 0.5 * res.horizon)
 
 
 def _reference(scenario, p, ys, ths, y_lo, y_hi, feas2d, cont, n) -> dict:
@@ -654,14 +680,15 @@ def verdicts(study: DirectionStudy) -> list[str]:
         f"|omega| <= {lim['omega_max']:g} rad/s (turning radius {lim['turning_radius']:.3g} m), "
         f"{pct(study.feasible_fraction)} of the {study.grid['poses']} initial poses can keep the "
         f"limits at all (the feasible set, in closed form); {proved} of {len(study.proofs)} "
-        "claims are proved in sympy.",
+        "claims are confirmed by sympy.",
         f"- Ours converges from {pct(ours.converged_fraction)} of the feasible poses with "
         f"{ours.violations} limit crossings (median settling {ours.median_settling_time:.3g} s, "
         f"worst {ours.worst_settling_time:.3g} s, peak |omega| {ours.peak_omega:.3g} rad/s); "
         f"the best other, {best.name}, from {pct(best.converged_fraction)} with "
         f"{best.violations} crossings.",
-        f"- The paper's law (14) is defined only for |theta| < pi/2: it converges within the "
-        f"limits from {pct(paper.converged_fraction)} of the feasible poses.",
+        f"- The paper's feature is undefined at |theta| = pi/2 and its law (14) cannot tell the "
+        f"direction of travel: it converges within the limits from "
+        f"{pct(paper.converged_fraction)} of the feasible poses.",
         f"- With pixel noise and {study.noise['latency_frames']} frame of latency, ours holds the "
         f"band from {pct(n_ours.in_band_fraction)} of the feasible poses and crosses no limit "
         f"from the {study.noise['feasible_inside_margin']} poses feasible inside its margin of "
@@ -677,6 +704,7 @@ def verdicts(study: DirectionStudy) -> list[str]:
         lines.append(
             f"- The minimum-time reference (CasADi, IPOPT) on {ref['solved']} sample poses: ours "
             f"takes {ref['median_ratio']:.3g} times the least time (median), "
-            f"{ref['worst_ratio']:.3g} times at worst: the price of a law with a proof."
+            f"{ref['worst_ratio']:.3g} times at worst (its first arrival in the band against "
+            "ours' last exit from it)."
         )
     return lines

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from ..direction import laws
-from ..direction.study import DirectionStudy
+from ..direction.study import DirectionStudy, held_in_band
 
 __all__ = ["direction_figures", "plot_direction_maps", "plot_direction_paths", "plot_offsets"]
 
@@ -23,17 +23,17 @@ _CATEGORIES = (
     ("outside the feasible set", "0.85"),
     ("converged, limits kept", "#4c9f50"),
     ("crossed a limit", "#d1495b"),
-    ("did not converge / undefined", "#edae49"),
+    ("did not converge (camera: hold the band) / undefined", "#edae49"),
 )
 
 
-def _category(study: DirectionStudy, res, i: int) -> np.ndarray:
+def _category(study: DirectionStudy, res, i: int, camera: bool = False) -> np.ndarray:
     n = study.feasible.size
     part = slice(i * n, (i + 1) * n)
     lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
     depth = study.validation["controllers"][laws.CONTROLLER_NAMES[i]]["violation_depth"]
     viol = (res.y_high[part] >= hi + depth) | (res.y_low[part] <= lo - depth)
-    conv = res.outcome[part] == "converged"
+    conv = held_in_band(res)[part] if camera else res.outcome[part] == "converged"
     cat = np.where(viol, 2, np.where(conv, 1, 3))
     return np.where(study.feasible, cat, 0)
 
@@ -61,7 +61,7 @@ def plot_direction_maps(study: DirectionStudy, camera: bool = False) -> Figure:
     axes = fig.subplots(1, len(names), sharey=True)
     cmap = ListedColormap([c for _, c in _CATEGORIES])
     for i, ax in enumerate(axes):
-        cat = _category(study, res, i).reshape(ny, nt)
+        cat = _category(study, res, i, camera).reshape(ny, nt)
         ax.imshow(
             cat, origin="lower", aspect="auto", cmap=cmap, vmin=-0.5, vmax=3.5,
             extent=(-180, 180, lo, hi), interpolation="nearest",

@@ -31,7 +31,8 @@ be kept at all) is :math:`h_u \ge 0, h_l \ge 0` with
           g(\theta) = \begin{cases} 1 - |\cos\theta| & \sin\theta > 0 \\ 0 & \text{else} \end{cases}
 
 (:func:`barrier_branches`); its boundary is made of max-turn arcs, on which
-:math:`\dot h = 0` at :math:`|\omega| = \omega_{\max}` and nothing better exists.
+:math:`\dot h = 0` at :math:`|\omega| = \omega_{\max}`; a slower turn sweeps
+more (:math:`|dy/d\theta| = s|\sin\theta|/|\omega|`).
 A U-turn moves the robot :math:`2R` sideways (:func:`u_turn_displacement`), so
 the reversed robot can turn round only if the corridor is wider than ``2R``.
 
@@ -41,8 +42,11 @@ Kapitanyuk, Proskurnikov and Cao; a barrier Lyapunov law after Tee, Ge and Tay;
 and ours: a smooth all-heading course law (the vector field's course
 :math:`\theta_d = -\arctan(k_e y)` tracked with :math:`-k_d \sin(\theta - \theta_d)`
 instead of the wrapped error, so no jump at the reversed heading) under a
-closed-form safety filter on :math:`h_u, h_l`. :func:`proofs` checks every
-claim in sympy.
+closed-form safety filter on :math:`h_u, h_l`. :func:`proofs` checks each
+claim in sympy, and each claim says what is checked: the invariance of the
+feasible set is checked branch by branch; that the filter's switching between
+branches, and its interplay with the nominal law, neither breaks it nor traps
+the robot is shown by the maps, not proved.
 
 It builds on Eqs. (1), (3), (5), (10) and (14); the rest is new.
 
@@ -421,6 +425,16 @@ def proofs() -> tuple[Proof, ...]:
     # feasible set
     th_pos = sp.Symbol("th_pos", positive=True)
     fwd, rev = turn_excursion(True), turn_excursion(False)
+    w_abs = sp.Symbol("w_abs", positive=True)
+    sweep_rate = (s * sp.Abs(sp.sin(theta)) / w_abs).subs(s, R * omega_max)
+    add(
+        "slower_turns_sweep_more",
+        "any admissible turn rises at least as fast per radian as the max-rate one: |dy/dtheta| = "
+        "s |sin theta| / |omega| >= R |sin theta| for |omega| <= omega_max",
+        _is_zero(sweep_rate.subs(w_abs, omega_max) - R * sp.Abs(sp.sin(theta)))
+        and sp.diff(sweep_rate, w_abs).could_extract_minus_sign(),
+        sweep_rate,
+    )
     add(
         "turn_excursion",
         "a max-rate turn from heading theta to 0 rises R (1 - cos theta), to pi R (1 + cos theta)",
@@ -430,10 +444,9 @@ def proofs() -> tuple[Proof, ...]:
     least = sp.Min(fwd, rev).subs(theta, th_pos)
     add(
         "least_excursion",
-        "the better turn costs R (1 - |cos theta|): forward for theta < pi/2, reversed beyond",
-        _is_zero((fwd - rev).subs(theta, sp.pi / 2))
-        and sp.simplify((fwd - rev).subs(theta, sp.pi / 3)) < 0
-        and sp.simplify((fwd - rev).subs(theta, 2 * sp.pi / 3)) > 0,
+        "the better turn costs R (1 - |cos theta|): forward for cos theta > 0, reversed for cos "
+        "theta < 0 (the two differ by exactly 2 R cos theta)",
+        _is_zero(rev - fwd - 2 * R * sp.cos(theta)),
         least,
     )
     ut = u_turn_displacement()
@@ -497,8 +510,9 @@ def proofs() -> tuple[Proof, ...]:
         add(
             f"filter_{key}",
             f"{key.replace('_', ' ')} barrier: omega {'<=' if upper else '>='} its bound gives "
-            f"dh/dt >= -alpha h, and the bound lies within |omega| <= omega_max wherever h >= 0: "
-            "the feasible set is invariant under the filtered law",
+            f"dh/dt >= -alpha h, and the inputs allowed meet |omega| <= omega_max wherever h >= 0 "
+            "(the branch is invariant while enforced; the switching between branches is not "
+            "part of this check)",
             ok,
             f"bound {bound}; margin to the actuator limit: {margin_h}",
         )
@@ -528,8 +542,8 @@ def proofs() -> tuple[Proof, ...]:
     e_dot = sp.diff(err, y) * s * sp.sin(theta) + law("gvf", wrapped=err)
     add(
         "gvf_error",
-        "vector field: the course error e = theta - theta_d obeys e' = -k_d wrap(e), "
-        "discontinuous at e = pi",
+        "vector field: on |e| < pi, where the wrap is the identity, the course error "
+        "e = theta - theta_d obeys e' = -k_d e (the wrap jumps at e = pi)",
         _is_zero(e_dot + k_d * err),
         sp.simplify(e_dot),
     )
@@ -590,21 +604,13 @@ def proofs() -> tuple[Proof, ...]:
         y_dot_on_course,
     )
     th_d_dot = sp.diff(course(), y) * s * sp.sin(theta)
-    slack = sp.simplify(k_e * s_pos - sp.Abs(th_d_dot.subs(s, s_pos)))
-    y_r = sp.Symbol("y_r", real=True)
-    slack_bound = sp.simplify(
-        (k_e * s_pos * (1 - 1 / (1 + k_e**2 * y_r**2))).subs(y_r, y)
-    )  # |sin| <= 1
+    exact = k_e * s_pos * sp.Abs(sp.sin(theta)) / (1 + k_e**2 * y**2)
     add(
         "ours_actuator",
-        "ours: |omega_nominal| <= k_d + k_e s, so gains with k_d + k_e s <= omega_max never saturate",
-        sp.ask(sp.Q.nonnegative(slack_bound)) is not False
-        and sp.simplify(
-            sp.Abs(th_d_dot.subs(s, s_pos))
-            - k_e * s_pos * sp.Abs(sp.sin(theta)) / (1 + k_e**2 * y**2)
-        )
-        == 0,
-        slack,
+        "ours: |d theta_d/dt| = k_e s |sin theta| / (1 + k_e^2 y^2) <= k_e s, so |omega_nominal| "
+        "<= k_d + k_e s and gains with k_d + k_e s <= omega_max never saturate",
+        _is_zero(sp.Abs(th_d_dot.subs(s, s_pos)) - exact),
+        exact,
     )
     J0 = _jacobian_at("ours", {y: 0, theta: 0}).subs(s, s_pos)
     Jpi = _jacobian_at("ours", {y: 0, theta: sp.pi}).subs(s, s_pos)
@@ -618,19 +624,21 @@ def proofs() -> tuple[Proof, ...]:
     )
     add(
         "ours_equilibria",
-        "ours: (0, 0) is locally exponentially stable; the reversed heading (0, pi) is unstable "
-        "(an unstable node: every nearby start leaves it)",
-        _hurwitz_2(J0) and (_unstable_node_2(Jpi) or _saddle_2(Jpi)),
+        "ours: (0, 0) is locally exponentially stable; the reversed heading (0, pi) is an "
+        "unstable node (positive trace and determinant: every nearby start leaves it)",
+        _hurwitz_2(J0) and _unstable_node_2(Jpi),
         f"{J0}; {Jpi}",
     )
-    # the paper's law is not defined at |theta| = pi/2
-    den = sp.denom(sp.together(law("paper")))
+    # the paper's feature fails at |theta| = pi/2, and its law cannot tell the two directions apart
+    n1, _n3 = normalised_line()
+    mirrored = law("paper").subs({y: -y, theta: theta - sp.pi}, simultaneous=True)
     add(
-        "paper_domain",
-        "the paper's law in (y, theta) has cos(theta) in its denominators: undefined at |theta| = pi/2",
-        sp.simplify(sp.together(law("paper")).subs(theta, sp.pi / 2)) in (sp.nan, sp.zoo)
-        or den.subs(theta, sp.pi / 2) == 0,
-        den,
+        "paper_direction_blind",
+        "the paper's c1 = -tan(theta) is undefined at |theta| = pi/2, and its law is the same at "
+        "(y, theta) and (-y, theta - pi): it cannot tell the direction of travel",
+        sp.simplify(sp.cos(theta) * sp.denom(sp.together(n1))).subs(theta, sp.pi / 2) == 0
+        and _is_zero(sp.simplify(mirrored - law("paper"))),
+        sp.simplify(mirrored - law("paper")),
     )
     _ = (K1, K2, K3, rho, phi)
     return tuple(out)
