@@ -148,6 +148,19 @@ def _omega_kernel():
     h_lf, h_lr = c["h_lower_forward"], c["h_lower_reverse"]
 
     @numba.njit(**JIT_OPTIONS)
+    def choose(mem, forward_code, hf, hr, eps, nominal_forward):
+        """Whether to enforce the forward barrier: keep the one enforced (code forward_code or
+        forward_code + 1) while it is above -eps; else the nominal's turn if its barrier holds,
+        else the larger barrier."""
+        if mem == forward_code and hf >= -eps:
+            return True
+        if mem == forward_code + 1 and hr >= -eps:
+            return False
+        if (hf if nominal_forward else hr) < 0.0:
+            return hf >= hr
+        return nominal_forward
+
+    @numba.njit(**JIT_OPTIONS)
     def omega_of(ctrl, yv, th, p, mem):
         """(omega, ok, mem): ok is False where the law is undefined (the paper's beyond
         |theta| = pi/2); the barrier law at or beyond its barrier takes its clipped limit,
@@ -179,14 +192,7 @@ def _omega_kernel():
             if st > 1e-12:  # moving towards the upper limit
                 hf = h_uf(yv, thw, lo, hi, r, p[17], w_max)
                 hr = h_ur(yv, thw, lo, hi, r, p[17], w_max)
-                if mem == 1 and hf >= -eps:
-                    fwd = True
-                elif mem == 2 and hr >= -eps:
-                    fwd = False
-                else:  # the nominal's turn if its barrier holds, else the larger barrier
-                    fwd = w <= 0.0
-                    if (hf if fwd else hr) < 0.0:
-                        fwd = hf >= hr
+                fwd = choose(mem, 1, hf, hr, eps, w <= 0.0)
                 mem = 1 if fwd else 2
                 if fwd:
                     w = min(w, b_uf(yv, thw, lo, hi, r, p[17], w_max))
@@ -195,14 +201,7 @@ def _omega_kernel():
             elif st < -1e-12:  # towards the lower limit
                 hf = h_lf(yv, thw, lo, hi, r, p[17], w_max)
                 hr = h_lr(yv, thw, lo, hi, r, p[17], w_max)
-                if mem == 3 and hf >= -eps:
-                    fwd = True
-                elif mem == 4 and hr >= -eps:
-                    fwd = False
-                else:
-                    fwd = w >= 0.0
-                    if (hf if fwd else hr) < 0.0:
-                        fwd = hf >= hr
+                fwd = choose(mem, 3, hf, hr, eps, w >= 0.0)
                 mem = 3 if fwd else 4
                 if fwd:
                     w = max(w, b_lf(yv, thw, lo, hi, r, p[17], w_max))

@@ -103,6 +103,29 @@ def _kernels():
                 hi = max(hi, yv)
         return lo, hi
 
+    @numba.njit(**JIT_OPTIONS)
+    def record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen):
+        """After a step to time t: the last time outside the band, and the tail's window peaks."""
+        a = amplitude(yv, th, band_y, band_th)
+        if a > 1.0:
+            last_out = t
+        if t > tail0:
+            j = min(peaks.shape[1] - 1, int((t - tail0) / wlen))
+            peaks[k, j] = max(peaks[k, j], a)
+        return last_out
+
+    @numba.njit(**JIT_OPTIONS)
+    def store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big):
+        out_f[k, 0] = yv
+        out_f[k, 1] = th
+        out_f[k, 2] = last_out
+        out_f[k, 3] = w_peak
+        out_f[k, 4] = lo
+        out_f[k, 5] = hi
+        out_i[k, 0] = status
+        out_i[k, 1] = flips
+        out_i[k, 2] = big
+
     @numba.njit(parallel=True, **JIT_OPTIONS)
     def continuous(ctrl, y0, th0, p, horizon, dt, band_y, band_th, out_f, out_i, peaks):
         n = y0.shape[0]
@@ -147,21 +170,8 @@ def _kernels():
                 yv = y_new
                 th = th_new
                 t = (i + 1) * dt
-                a = amplitude(yv, th, band_y, band_th)
-                if a > 1.0:
-                    last_out = t
-                if t > tail0:
-                    j = min(peaks.shape[1] - 1, int((t - tail0) / wlen))
-                    peaks[k, j] = max(peaks[k, j], a)
-            out_f[k, 0] = yv
-            out_f[k, 1] = th
-            out_f[k, 2] = last_out
-            out_f[k, 3] = w_peak
-            out_f[k, 4] = lo
-            out_f[k, 5] = hi
-            out_i[k, 0] = status
-            out_i[k, 1] = 0
-            out_i[k, 2] = 0
+                last_out = record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen)
+            store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, 0, 0)
 
     @numba.njit(**JIT_OPTIONS)
     def mix(z):
@@ -262,21 +272,8 @@ def _kernels():
                 yv = y_new
                 th = th_new
                 t = (i + 1) * period
-                a = amplitude(yv, th, band_y, band_th)
-                if a > 1.0:
-                    last_out = t
-                if t > tail0:
-                    j = min(peaks.shape[1] - 1, int((t - tail0) / wlen))
-                    peaks[k, j] = max(peaks[k, j], a)
-            out_f[k, 0] = yv
-            out_f[k, 1] = th
-            out_f[k, 2] = last_out
-            out_f[k, 3] = w_peak
-            out_f[k, 4] = lo
-            out_f[k, 5] = hi
-            out_i[k, 0] = status
-            out_i[k, 1] = flips
-            out_i[k, 2] = big
+                last_out = record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen)
+            store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big)
 
     return continuous, sampled
 

@@ -47,6 +47,7 @@ __all__ = [
     "NoisyFigures",
     "camera_bounds",
     "camera_limit",
+    "crossed",
     "effective_limits",
     "grid_poses",
     "held_in_band",
@@ -200,6 +201,25 @@ class DirectionStudy(Record):
         """Whether every symbolic claim was confirmed."""
         return all(p["ok"] for p in self.proofs)
 
+    def crossings(self, camera: bool = False) -> np.ndarray:
+        """Which runs of a map crossed a limit, each at its controller's depth (Eq. 10).
+
+        Parameters
+        ----------
+        camera : bool
+            The camera loop's map instead of the continuous one.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(lanes,)`` bool, in the maps' order.
+        """
+        res = self.noisy_maps if camera else self.maps
+        per = {k: v["violation_depth"] for k, v in self.validation["controllers"].items()}
+        depth = np.array([per[name] for name in laws.CONTROLLER_NAMES])[res.ctrl]
+        lim = self.limits
+        return crossed(res, lim["y_min_effective"], lim["y_max_effective"], depth)
+
     def row(self, name: str) -> ControllerFigures:
         """The headline row of one controller (no equation).
 
@@ -332,7 +352,7 @@ def _check(scenario: Scenario) -> None:
 
 
 def _figures(name, res: maps.MapResult, feas, y_lo, y_hi, s, tol) -> ControllerFigures:
-    viol = (res.y_high >= y_hi + tol) | (res.y_low <= y_lo - tol)
+    viol = crossed(res, y_lo, y_hi, tol)
     good = (res.outcome == "converged") & ~viol & feas
     ts = res.settling_time[good]
     names, counts = np.unique(res.outcome[feas].astype(str), return_counts=True)
@@ -446,7 +466,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     for i, name in enumerate(laws.CONTROLLER_NAMES):
         r = _subset(noisy, ctrl == i)
         depth = validation["controllers"][name]["violation_depth"]  # the arcs are exact
-        viol = (r.y_high >= y_hi + depth) | (r.y_low <= y_lo - depth)
+        viol = crossed(r, y_lo, y_hi, depth)
         held = held_in_band(r)
         noisy_rows.append(
             NoisyFigures(
@@ -514,6 +534,26 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
 
 def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
     return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
+
+
+def crossed(res: maps.MapResult, y_min: float, y_max: float, depth) -> np.ndarray:
+    """Whether each run went past a limit by more than ``depth`` (Eq. 10; Section VII).
+
+    Parameters
+    ----------
+    res : MapResult
+        A map.
+    y_min, y_max : float
+        The limits.
+    depth : float or numpy.ndarray
+        How far past a limit counts (the integrator's validated error), one or per run.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` bool.
+    """
+    return (res.y_high >= y_max + depth) | (res.y_low <= y_min - depth)
 
 
 def held_in_band(res: maps.MapResult) -> np.ndarray:
@@ -608,8 +648,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
 
     res, nres = study.maps, study.noisy_maps
     n = study.feasible.size
-    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
-    depth = {k: v["violation_depth"] for k, v in study.validation["controllers"].items()}
+    viol, nviol = study.crossings(), study.crossings(camera=True)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(
@@ -621,9 +660,6 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
     )  # fmt: skip
     s = float(study.params[0])
     for k in range(res.y0.size):
-        tol = depth[laws.CONTROLLER_NAMES[res.ctrl[k]]]
-        viol = res.y_high[k] >= hi + tol or res.y_low[k] <= lo - tol
-        nviol = nres.y_high[k] >= hi + tol or nres.y_low[k] <= lo - tol
         w.writerow(
             [
                 laws.CONTROLLER_NAMES[res.ctrl[k]],
@@ -631,7 +667,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
                 f"{res.theta0[k]:.6g}",
                 int(study.feasible[k % n]),
                 res.outcome[k],
-                int(viol),
+                int(viol[k]),
                 f"{res.settling_time[k]:.4g}",
                 f"{s * res.settling_time[k]:.4g}",
                 f"{res.peak_omega[k]:.6g}",
@@ -639,7 +675,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
                 f"{res.y_high[k]:.6g}",
                 f"{res.horizon[k]:g}",
                 nres.outcome[k],
-                int(nviol),
+                int(nviol[k]),
                 int(nres.flips[k]),
                 int(nres.large_flips[k]),
             ]

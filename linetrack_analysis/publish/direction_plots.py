@@ -30,12 +30,15 @@ _CATEGORIES = (
 def _category(study: DirectionStudy, res, i: int, camera: bool = False) -> np.ndarray:
     n = study.feasible.size
     part = slice(i * n, (i + 1) * n)
-    lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
-    depth = study.validation["controllers"][laws.CONTROLLER_NAMES[i]]["violation_depth"]
-    viol = (res.y_high[part] >= hi + depth) | (res.y_low[part] <= lo - depth)
+    viol = study.crossings(camera)[part]
     conv = held_in_band(res)[part] if camera else res.outcome[part] == "converged"
     cat = np.where(viol, 2, np.where(conv, 1, 3))
     return np.where(study.feasible, cat, 0)
+
+
+def _style(name: str, k: int) -> dict:
+    """Ours in a heavy black line, the others thin in the colour cycle."""
+    return {"lw": 2.2, "color": "k"} if name == "ours" else {"lw": 1.0, "color": f"C{k}"}
 
 
 def plot_direction_maps(study: DirectionStudy, camera: bool = False) -> Figure:
@@ -99,8 +102,7 @@ def plot_direction_paths(study: DirectionStudy) -> Figure:
     axes = fig.subplots(1, len(study.paths))
     for ax, (label, runs) in zip(axes, study.paths.items(), strict=True):
         for k, (name, tr) in enumerate(runs.items()):
-            style = {"lw": 2.2, "color": "k"} if name == "ours" else {"lw": 1.0, "color": f"C{k}"}
-            ax.plot(tr["x"], tr["y"], label=name, **style)
+            ax.plot(tr["x"], tr["y"], label=name, **_style(name, k))
         ax.axhline(lo, color="#d1495b", ls="--", lw=1)
         ax.axhline(hi, color="#d1495b", ls="--", lw=1)
         ax.axhline(0, color="0.5", lw=0.6)
@@ -137,9 +139,8 @@ def plot_offsets(study: DirectionStudy) -> Figure:
     fig = Figure(figsize=(8, 5), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     for k, (name, tr) in enumerate(runs.items()):
-        style = {"lw": 2.2, "color": "k"} if name == "ours" else {"lw": 1.0, "color": f"C{k}"}
-        ax1.plot(tr["t"], tr["y"], label=name, **style)
-        ax2.plot(tr["t"], tr["omega"], **style)
+        ax1.plot(tr["t"], tr["y"], label=name, **_style(name, k))
+        ax2.plot(tr["t"], tr["omega"], **_style(name, k))
     for v in (lo, hi):
         ax1.axhline(v, color="#d1495b", ls="--", lw=1)
     for v in (-w, w):
