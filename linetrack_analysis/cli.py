@@ -532,6 +532,102 @@ def _cmd_direction(args: argparse.Namespace) -> int:
     return 0
 
 
+def _endpoint_scenario(path: str | None):
+    if path is not None:
+        return _scenario(path)
+    from .publish.results import endpoint_scenario
+
+    return endpoint_scenario()
+
+
+def _run_endpoint(scenario):
+    from tqdm import tqdm
+
+    from .endpoint.study import EndpointError, run_endpoint
+
+    with tqdm(total=1, unit="run", file=sys.stderr, disable=None, desc="end-point maps") as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        try:
+            return run_endpoint(scenario, progress=progress)
+        except EndpointError as exc:
+            raise InputError(f"scenario: {exc}") from None
+
+
+def _write_endpoint(study, out: Path) -> list[Path]:
+    from .endpoint.study import write_maps_csv
+    from .publish.endpoint_plots import endpoint_figures
+
+    return _write_outputs(
+        out,
+        {"endpoint.json": study},
+        endpoint_figures(study),
+        [("endpoint_maps.csv", lambda path: write_maps_csv(study, path))],
+    )
+
+
+def _endpoint_table(rows) -> None:
+    print(
+        f"{'controller':<10} {'parked':>8} {'E lost':>7} {'median t':>9} {'worst t':>8} "
+        f"{'peak |s|':>9} {'peak |w|':>9} {'reversals':>9}"
+    )
+    for r in rows:
+        med = "-" if r.median_time is None else f"{r.median_time:.2f}"
+        worst = "-" if r.worst_time is None else f"{r.worst_time:.2f}"
+        print(
+            f"{r.name:<10} {100 * r.success_fraction:>7.2f}% {r.fov_violations:>7d} {med:>9} "
+            f"{worst:>8} {r.peak_s:>9.3g} {r.peak_omega:>9.3g} {r.reversals:>9d}"
+        )
+
+
+def _cmd_endpoint(args: argparse.Namespace) -> int:
+    scenario = _endpoint_scenario(args.scenario)
+    out = _out_dir(args.out)
+    study = _run_endpoint(scenario)
+    paths = _write_endpoint(study, out)
+    if args.json:
+        print(_dumps(study))
+        return 0
+    img, lim, fg = study.image, study.limits, study.fov_guarantee
+    print(
+        f"scenario: {study.scenario}; the image covers {img['p_min']:.4g} < p < {img['p_max']:.4g} m "
+        f"ahead, {img['q_min']:.4g} < q < {img['q_max']:.4g} m to the right; |s| <= "
+        f"{lim['s_max']:.4g} m/s, |omega| <= {lim['omega_max']:.4g} rad/s"
+    )
+    print(
+        "Brockett: a continuous static feedback of the pose can park the robot: "
+        f"{'yes' if study.brockett['smooth_static_feedback_possible'] else 'no'}; ours keeps E "
+        f"in the image by proof: {'yes' if fg['holds'] else 'NO'} (lambda = {fg['lambda']:.4g}, "
+        f"bound {fg['lambda_max']:.4g})"
+    )
+    failed = [p["name"] for p in study.proofs if not p["ok"]]
+    print(
+        f"proofs: {len(study.proofs) - len(failed)} of {len(study.proofs)} confirmed by sympy"
+        + (f"; NOT confirmed: {', '.join(failed)}" if failed else "")
+    )
+    print(f"continuous loop, {study.grid['poses']} starts:")
+    _endpoint_table(study.controllers)
+    nz = study.noise
+    print(
+        f"camera loop: {nz['noise_px']:g} px noise, {nz['frame_rate']:g} fps, "
+        f"{nz['latency_frames']} frame(s) late:"
+    )
+    _endpoint_table(study.noisy)
+    ref = study.reference
+    if ref["median_ratio"] is not None:
+        print(
+            f"least time to park (CasADi/IPOPT) on {ref['solved']} of {ref['poses']} sample starts: "
+            f"ours takes {ref['median_ratio']:.3g}x it (median), {ref['worst_ratio']:.3g}x (worst)"
+        )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
 def _robustness_with_progress(scenario, cfg):
     from tqdm import tqdm
 
@@ -575,6 +671,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     dirstudy = _run_direction(direction_scenario())
     paths += _write_direction(dirstudy, out / "direction")
+    print("report: the end-point study (Section VII)", file=sys.stderr, flush=True)
+    from .endpoint.study import verdicts as endpoint_verdicts
+    from .publish.results import endpoint_scenario
+
+    epstudy = _run_endpoint(endpoint_scenario())
+    paths += _write_endpoint(epstudy, out / "endpoint")
     if not args.skip_notebooks:
         import tempfile
 
@@ -587,10 +689,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
             "sweep": result.summary().to_json(),
             "robustness_verdicts": robustness.report.verdicts(rob),
             "direction_verdicts": direction_verdicts(dirstudy),
+            "endpoint_verdicts": endpoint_verdicts(epstudy),
             "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
         }
         with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
-            results.store(Path(stored), sweep=result, robustness=rob, direction=dirstudy)
+            results.store(
+                Path(stored), sweep=result, robustness=rob, direction=dirstudy, endpoint=epstudy
+            )
             previous = os.environ.get(results.ENV)
             os.environ[results.ENV] = stored
             try:
@@ -728,6 +833,19 @@ def build_parser() -> argparse.ArgumentParser:
         "linetrack direction --scenario my_corridor.toml --out runs/direction",
         _cmd_direction,
         "reports/direction",
+        "print the study as JSON",
+    )
+    command(
+        "endpoint",
+        "Section VII, problem 2: park on the end point",
+        "Park on the end point of a directed line, the speed now a control, with the end point "
+        "kept in the image and |s|, |omega| limited: Brockett's condition, sympy proofs, maps of "
+        "the textbook polar law (two gain sets), Aicardi et al.'s law and ours over the starts, "
+        "with pixel noise and latency, against the least time to park; write endpoint.json, "
+        "endpoint_maps.csv and the figures. Default scenario: the packaged endpoint.toml.",
+        "linetrack endpoint --scenario my_robot.toml --out runs/endpoint",
+        _cmd_endpoint,
+        "reports/endpoint",
         "print the study as JSON",
     )
     report = subcommand(

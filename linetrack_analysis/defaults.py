@@ -86,6 +86,20 @@ DEFAULTS: dict[str, Any] = {
     "direction.validate": 40,
     # a bounded run still outside the band is looked at again up to this many horizons
     "direction.bounded_max_look": 4.0,
+    # -- the end-point study (Section VII, problem 2; endpoint.*): parked means E within this
+    #    distance and the heading within this angle, over the last tail_fraction of the record;
+    #    unparked runs are looked at again up to max_look horizons; lanes per kernel call; the
+    #    DOP853 reference of the RK4 maps and its sample per controller; E counts as out of the
+    #    image beyond fov_tol [m] (integration error)
+    "endpoint.park_distance": 0.01,
+    "endpoint.park_heading_deg": 1.0,
+    "endpoint.tail_fraction": 0.25,
+    "endpoint.max_look": 4.0,
+    "endpoint.chunk": 20_000,
+    "endpoint.reference_rtol": 1e-10,
+    "endpoint.reference_atol": 1e-12,
+    "endpoint.validate": 24,
+    "endpoint.fov_tol": 1e-6,
     # -- robustness studies: CVODES tolerances of their continuous loops
     "robustness.rtol": 1e-9,
     "robustness.atol": 1e-11,

@@ -19,6 +19,7 @@ ALLOWED = {
     "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
     "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
     "direction": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
+    "endpoint": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
     "robot": {
         "symbolic",
         "numeric",
@@ -35,6 +36,7 @@ ALLOWED = {
         "numeric",
         "robustness",
         "direction",
+        "endpoint",
         "defaults",
         "records",
         "files",

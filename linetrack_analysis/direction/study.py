@@ -307,6 +307,7 @@ def effective_limits(scenario: Scenario) -> tuple[float, float]:
     """
     assert scenario.limits is not None
     lo, hi = scenario.limits.y_min, scenario.limits.y_max
+    assert lo is not None and hi is not None
     cam = camera_limit(scenario)
     if cam is not None:
         lo, hi = max(lo, -cam), min(hi, cam)
@@ -335,7 +336,7 @@ def grid_poses(y_min: float, y_max: float, n_y: int, n_theta: int):
 
 
 def _check(scenario: Scenario) -> None:
-    if scenario.limits is None:
+    if scenario.limits is None or scenario.limits.y_min is None:
         raise DirectionError(
             "limits.y_min: the scenario has no [limits] table (y_min, y_max, omega_max)"
         )

@@ -30,10 +30,12 @@ from ..limits import RANGES, check_range
 
 __all__ = [
     "DIRECTION_DEFAULTS",
+    "ENDPOINT_DEFAULTS",
     "OPTIONAL_SCHEMA",
     "SCHEMA",
     "DesignTargets",
     "DirectionSettings",
+    "EndpointSettings",
     "Limits",
     "Scenario",
     "ScenarioError",
@@ -126,6 +128,46 @@ OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
         "y_min": ("num", "m", "lower lateral limit relative to the line, < 0"),
         "y_max": ("num", "m", "upper lateral limit relative to the line, > 0"),
         "omega_max": ("num", "rad/s", "the actuator's limit on |omega|, > 0"),
+        "s_max": (
+            "num",
+            "m/s",
+            "the limit on |s| when the speed is a control (linetrack endpoint), > 0",
+        ),
+    },
+    "endpoint": {
+        "siegwart_k_rho": ("num", "1/s", "textbook polar law, the book's gains: k_rho, > 0"),
+        "siegwart_k_alpha": ("num", "1/s", "k_alpha, > 0"),
+        "siegwart_k_beta": ("num", "1/s", "k_beta, < 0"),
+        "corke_k_rho": ("num", "1/s", "the same law with Corke's gains: k_rho, > 0"),
+        "corke_k_alpha": ("num", "1/s", "k_alpha, > 0"),
+        "corke_k_beta": ("num", "1/s", "k_beta, < 0"),
+        "aicardi_gamma": ("num", "1/s", "Aicardi et al.: u = gamma e cos(alpha), > 0"),
+        "aicardi_k": ("num", "1/s", "Aicardi et al.: bearing gain k, > 0"),
+        "aicardi_h": ("num", "", "Aicardi et al.: weight h of theta_A^2 in V, > 0"),
+        "ours_k": ("num", "1/s", "ours: s = k p, the distance's rate, > 0"),
+        "ours_lambda": (
+            "num",
+            "1/s",
+            "ours: the bearing's rate, > 0 (E stays in the image if <= k a^3/(b^2 sqrt(a^2+b^2)))",
+        ),
+        "ours_k_theta": ("num", "1/s", "ours: the spin's heading gain, > 0"),
+        "park_radius": (
+            "num",
+            "m",
+            "ours: spin in place once E is this close, > 0 and below the image's half-extents",
+        ),
+        "n_u": ("int", "", "end-point positions across the image's width in the maps, >= 2"),
+        "n_v": ("int", "", "end-point positions across the image's height, >= 2"),
+        "n_theta": ("int", "", "initial headings in (-pi, pi], >= 4"),
+        "horizon": ("num", "s", "length of each run of the maps before any longer look, > 0"),
+        "dt": ("num", "s", "the maps' RK4 step, > 0"),
+        "line_length": (
+            "num",
+            "m",
+            "the camera loop measures the line's direction from E and the line point this far behind it, > 0",
+        ),
+        "seed": ("int", "", "seed of the noise"),
+        "mpc_samples": ("int", "", "initial poses of the predictive reference's sample, >= 1"),
     },
     "direction": {
         "samson_k2": ("num", "1/m^2", "Samson's law: gain of y^2/2 in V, > 0"),
@@ -153,6 +195,31 @@ OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
         "mpc_n_y": ("int", "", "offsets of the predictive reference's sample, >= 1"),
         "mpc_n_theta": ("int", "", "headings of the predictive reference's sample, >= 1"),
     },
+}
+
+#: The values of ``[endpoint]`` that a scenario leaves out (``linetrack endpoint``).
+ENDPOINT_DEFAULTS: dict[str, float | int] = {
+    "siegwart_k_rho": 3.0,
+    "siegwart_k_alpha": 8.0,
+    "siegwart_k_beta": -1.5,
+    "corke_k_rho": 1.0,
+    "corke_k_alpha": 5.0,
+    "corke_k_beta": -2.0,
+    "aicardi_gamma": 1.0,
+    "aicardi_k": 2.0,
+    "aicardi_h": 1.0,
+    "ours_k": 2.0,
+    "ours_lambda": 2.5,
+    "ours_k_theta": 4.0,
+    "park_radius": 0.006,
+    "n_u": 48,
+    "n_v": 36,
+    "n_theta": 64,
+    "horizon": 20.0,
+    "dt": 0.02,
+    "line_length": 0.1,
+    "seed": 20261215,
+    "mpc_samples": 12,
 }
 
 #: The values of ``[direction]`` that a scenario leaves out (``linetrack direction``).
@@ -261,19 +328,72 @@ class DesignTargets:
 
 @dataclass(frozen=True)
 class Limits:
-    """Lateral limits and the actuator's limit (the ``[limits]`` table).
+    """Lateral limits and the actuators' limits (the ``[limits]`` table).
 
     Attributes
     ----------
-    y_min, y_max : float
-        The robot must keep ``y_min < y < y_max`` relative to the line [m].
+    y_min, y_max : float or None
+        The robot must keep ``y_min < y < y_max`` relative to the line [m]
+        (``linetrack direction``; both or neither).
     omega_max : float
         ``|omega| <= omega_max`` [rad/s].
+    s_max : float or None
+        ``|s| <= s_max`` when the speed is a control [m/s] (``linetrack endpoint``).
     """
 
-    y_min: float
-    y_max: float
+    y_min: float | None
+    y_max: float | None
     omega_max: float
+    s_max: float | None = None
+
+
+@dataclass(frozen=True)
+class EndpointSettings:
+    """Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table).
+
+    Attributes
+    ----------
+    siegwart_k_rho, siegwart_k_alpha, siegwart_k_beta : float
+        The textbook polar law with the book's gains.
+    corke_k_rho, corke_k_alpha, corke_k_beta : float
+        The same law with Corke's gains.
+    aicardi_gamma, aicardi_k, aicardi_h : float
+        Aicardi et al.'s law.
+    ours_k, ours_lambda, ours_k_theta, park_radius : float
+        Ours: the distance's and the bearing's rates, the spin's gain, the spin's radius [m].
+    n_u, n_v, n_theta : int
+        Size of the grid of initial poses (end point in the image x heading).
+    horizon, dt : float
+        Length of each run before any longer look, and the RK4 step [s].
+    line_length : float
+        The camera loop's second line point lies this far behind E [m].
+    seed : int
+        Seed of the noise.
+    mpc_samples : int
+        Initial poses of the predictive reference's sample.
+    """
+
+    siegwart_k_rho: float
+    siegwart_k_alpha: float
+    siegwart_k_beta: float
+    corke_k_rho: float
+    corke_k_alpha: float
+    corke_k_beta: float
+    aicardi_gamma: float
+    aicardi_k: float
+    aicardi_h: float
+    ours_k: float
+    ours_lambda: float
+    ours_k_theta: float
+    park_radius: float
+    n_u: int
+    n_v: int
+    n_theta: int
+    horizon: float
+    dt: float
+    line_length: float
+    seed: int
+    mpc_samples: int
 
 
 @dataclass(frozen=True)
@@ -356,6 +476,8 @@ class Scenario:
         Lateral and actuator limits (``linetrack direction``).
     direction : DirectionSettings
         Gains and sizes of ``linetrack direction``.
+    endpoint : EndpointSettings
+        Gains and sizes of ``linetrack endpoint``.
     """
 
     name: str
@@ -381,6 +503,7 @@ class Scenario:
     design: DesignTargets | None = None
     limits: Limits | None = None
     direction: DirectionSettings = DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
+    endpoint: EndpointSettings = EndpointSettings(**ENDPOINT_DEFAULTS)  # type: ignore[arg-type]
 
     @property
     def params(self) -> dict[str, float]:
@@ -446,7 +569,16 @@ class Scenario:
             },
             **({"sensor": _sensor_dict(self.sensor)} if self.sensor else {}),
             **({"design": _design_dict(self.design)} if self.design else {}),
-            **({"limits": dict(vars(self.limits))} if self.limits else {}),
+            **(
+                {"limits": {k: v for k, v in vars(self.limits).items() if v is not None}}
+                if self.limits
+                else {}
+            ),
+            **(
+                {"endpoint": dict(vars(self.endpoint))}
+                if self.endpoint != EndpointSettings(**ENDPOINT_DEFAULTS)  # type: ignore[arg-type]
+                else {}
+            ),
             **(
                 {"direction": dict(vars(self.direction))}
                 if self.direction != DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
@@ -663,16 +795,53 @@ def _limits(data: dict[str, Any]) -> Limits | None:
     v = _optional("limits", data)
     if not v:
         return None
-    for key in ("y_min", "y_max", "omega_max"):
-        if key not in v:
-            raise ScenarioError(f"[limits]: needs limits.{key}")
-    if not v["y_min"] < 0:
+    if "omega_max" not in v:
+        raise ScenarioError("[limits]: needs limits.omega_max")
+    if ("y_min" in v) != ("y_max" in v):
+        missing = "y_max" if "y_min" in v else "y_min"
+        raise ScenarioError(f"[limits]: needs limits.{missing} with the other lateral limit")
+    if "y_min" in v and not v["y_min"] < 0:
         raise ScenarioError(f"limits.y_min = {v['y_min']!r}: must be < 0 (the line is inside)")
-    if not v["y_max"] > 0:
+    if "y_max" in v and not v["y_max"] > 0:
         raise ScenarioError(f"limits.y_max = {v['y_max']!r}: must be > 0 (the line is inside)")
-    if not v["omega_max"] > 0:
-        raise ScenarioError(f"limits.omega_max = {v['omega_max']!r}: must be > 0")
-    return Limits(y_min=v["y_min"], y_max=v["y_max"], omega_max=v["omega_max"])
+    for key in ("omega_max", "s_max"):
+        if key in v and not v[key] > 0:
+            raise ScenarioError(f"limits.{key} = {v[key]!r}: must be > 0")
+    return Limits(
+        y_min=v.get("y_min"), y_max=v.get("y_max"), omega_max=v["omega_max"], s_max=v.get("s_max")
+    )
+
+
+_ENDPOINT_MINIMUM = {"n_u": 2, "n_v": 2, "n_theta": 4, "mpc_samples": 1}
+
+
+def _endpoint(data: dict[str, Any]) -> EndpointSettings:
+    v = {**ENDPOINT_DEFAULTS, **_optional("endpoint", data)}
+    for key, value in v.items():
+        if key in _ENDPOINT_MINIMUM:
+            if value < _ENDPOINT_MINIMUM[key]:
+                raise ScenarioError(
+                    f"endpoint.{key} = {value!r}: must be >= {_ENDPOINT_MINIMUM[key]}"
+                )
+        elif key.endswith("_k_beta"):
+            if not value < 0:
+                raise ScenarioError(f"endpoint.{key} = {value!r}: must be < 0")
+        elif key != "seed" and not value > 0:
+            raise ScenarioError(f"endpoint.{key} = {value!r}: must be > 0")
+    if v["dt"] > v["horizon"]:
+        raise ScenarioError(
+            f"endpoint.dt = {v['dt']!r}: must be <= endpoint.horizon = {v['horizon']!r}"
+        )
+    if v["n_u"] * v["n_v"] * v["n_theta"] > 10_000_000:
+        raise ScenarioError(
+            f"endpoint.n_u = {v['n_u']!r}: with endpoint.n_v = {v['n_v']!r} and endpoint.n_theta "
+            f"= {v['n_theta']!r} more than 10^7 initial poses"
+        )
+    if v["horizon"] / v["dt"] > _MAX_SAMPLES:
+        raise ScenarioError(
+            f"endpoint.dt = {v['dt']!r}: more than {_MAX_SAMPLES} steps over endpoint.horizon"
+        )
+    return EndpointSettings(**v)
 
 
 _DIRECTION_MINIMUM = {"n_y": 2, "n_theta": 4, "mpc_n_y": 1, "mpc_n_theta": 1}
@@ -736,6 +905,7 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     design = _design(data)
     limits = _limits(data)
     direction = _direction(data)
+    endpoint = _endpoint(data)
     if sensor is not None:
         if "f" in (data.get("camera") or {}):
             raise ScenarioError(
@@ -798,6 +968,7 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         design=design,
         limits=limits,
         direction=direction,
+        endpoint=endpoint,
     )
     from .linearization import time_scale_problem  # the closed forms (sympy, numpy)
 

@@ -336,6 +336,9 @@ def summary_notebook(facts: dict[str, Any]) -> nbformat.NotebookNode:
     direction_lines = facts.get("direction_verdicts") or []
     if direction_lines:
         text += ["", "**Section VII, a directed line** (chapter 9):", "", *direction_lines]
+    endpoint_lines = facts.get("endpoint_verdicts") or []
+    if endpoint_lines:
+        text += ["", "**Section VII, parking on the end point** (chapter 10):", "", *endpoint_lines]
     nb = nbformat.v4.new_notebook()
     nb.cells = [nbformat.v4.new_markdown_cell("\n".join(text))]
     fig4 = facts.get("fig4")

@@ -20,6 +20,8 @@ __all__ = [
     "ENV",
     "direction_scenario",
     "direction_study",
+    "endpoint_scenario",
+    "endpoint_study",
     "paper_robustness",
     "paper_sweep",
     "store",
@@ -39,7 +41,12 @@ def _stored(name: str) -> Any | None:
 
 
 def store(
-    folder: Path, *, sweep: Any = None, robustness: Any = None, direction: Any = None
+    folder: Path,
+    *,
+    sweep: Any = None,
+    robustness: Any = None,
+    direction: Any = None,
+    endpoint: Any = None,
 ) -> None:
     """Store results for the chapters of one report run (no equation).
 
@@ -53,8 +60,15 @@ def store(
         The robustness studies.
     direction : DirectionStudy, optional
         The directed-line study of the packaged ``direction.toml``.
+    endpoint : EndpointStudy, optional
+        The end-point study of the packaged ``endpoint.toml``.
     """
-    for name, value in (("sweep", sweep), ("robustness", robustness), ("direction", direction)):
+    for name, value in (
+        ("sweep", sweep),
+        ("robustness", robustness),
+        ("direction", direction),
+        ("endpoint", endpoint),
+    ):
         if value is not None:
             with (folder / f"{name}.pickle").open("wb") as fh:
                 pickle.dump(value, fh)
@@ -116,3 +130,33 @@ def direction_study():
     from ..direction.study import run_direction
 
     return _stored("direction") or run_direction(direction_scenario())
+
+
+def endpoint_scenario():
+    """The packaged ``scenarios/endpoint.toml``: a webcam robot parking on the line's end (Eqs. 1, 10).
+
+    Returns
+    -------
+    Scenario
+        The default scenario of ``linetrack endpoint``.
+    """
+    from importlib import resources
+
+    from ..numeric.scenario import load_scenario
+
+    packaged = resources.files("linetrack_analysis").joinpath("scenarios/endpoint.toml")
+    with resources.as_file(packaged) as path:
+        return load_scenario(path)
+
+
+def endpoint_study():
+    """The end-point study of the packaged scenario (Section VII; Eqs. 1, 10).
+
+    Returns
+    -------
+    EndpointStudy
+        The stored result of the report run, or a fresh one.
+    """
+    from ..endpoint.study import run_endpoint
+
+    return _stored("endpoint") or run_endpoint(endpoint_scenario())

@@ -1,0 +1,582 @@
+r"""Maps over initial poses: every end-point controller from every start, in batch.
+
+Two compiled kernels run one lane per initial pose and controller, in
+parallel threads (``numba.prange``), on the image features ``(p, q, phi)``
+(:func:`..symbolic.endpoint.feature_dynamics`: ``p' = -s - omega q``,
+``q' = omega p``, ``phi' = omega``) with the laws of :mod:`.laws`:
+
+:func:`run_continuous`
+    the continuous loop, classical RK4 at a fixed step, the lane's memory
+    (direction, mode) updated at the start of each step; checked against a
+    tight DOP853 reference by :func:`validate`.
+:func:`run_sampled`
+    the camera's loop: a frame every ``1/frame_rate``; the end point and a
+    line point ``line_length`` behind it measured with Gaussian pixel noise
+    (a counter-based generator keyed by seed, pose, frame and coordinate, so
+    the result depends neither on threads nor on chunks); the input applied
+    ``latency_frames`` later and held, on the unicycle's exact arc.
+
+A lane stops when the end point leaves the image rectangle (``lost``: the
+feature is gone). Each lane records the last time it was not parked; a run
+counts as parked when it is parked over the last ``endpoint.tail_fraction``
+of its record, and a run that is not is run again over a record twice as
+long, up to ``endpoint.max_look`` horizons (:func:`run_map`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import numba
+import numpy as np
+
+from ..defaults import get_default
+from ..numeric.rodas import JIT_OPTIONS
+from . import laws
+
+__all__ = ["MapResult", "run_continuous", "run_map", "run_sampled", "trajectory", "validate"]
+
+#: status codes of a lane
+OK, LOST, NON_FINITE = 0, 1, 2
+STATUS_NAMES = ("ok", "lost", "non_finite")
+_NF, _NI = 9, 3
+
+
+@cache
+def _kernels():
+    inputs = laws.inputs_kernel()
+
+    @numba.njit(**JIT_OPTIONS)
+    def margin(pp, qq, prm):
+        """Signed distance of E inside the image rectangle (negative: outside)."""
+        return min(pp - prm[3], prm[4] - pp, qq - prm[5], prm[6] - qq)
+
+    @numba.njit(**JIT_OPTIONS)
+    def parked(pp, qq, th, park_e, park_th):
+        return (
+            pp * pp + qq * qq < park_e * park_e
+            and abs(math.atan2(math.sin(th), math.cos(th))) < park_th
+        )
+
+    @numba.njit(**JIT_OPTIONS)
+    def store(out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem):
+        out_f[k, 0] = pp
+        out_f[k, 1] = qq
+        out_f[k, 2] = th
+        out_f[k, 3] = last_out
+        out_f[k, 4] = peak_s
+        out_f[k, 5] = peak_w
+        out_f[k, 6] = path
+        out_f[k, 7] = low
+        out_i[k, 0] = status
+        out_i[k, 1] = rev
+        out_i[k, 2] = mem
+
+    @numba.njit(**JIT_OPTIONS)
+    def reversal(s, last_sign, rev, thr):
+        if abs(s) > thr:
+            sg = 1 if s > 0 else -1
+            if last_sign != 0 and sg != last_sign:
+                rev += 1
+            last_sign = sg
+        return last_sign, rev
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def continuous(ctrl, p0, q0, th0, prm, horizon, dt, park_e, park_th, fov_tol, out_f, out_i):
+        n = p0.shape[0]
+        nsteps = int(horizon / dt + 0.5)
+        thr = 0.01 * prm[0]
+        for k in numba.prange(n):
+            pp, qq, th = p0[k], q0[k], th0[k]
+            c = ctrl[k]
+            mem = 0
+            status = OK
+            last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
+            peak_s = peak_w = path = 0.0
+            low = margin(pp, qq, prm)
+            last_sign = 0
+            rev = 0
+            for i in range(nsteps):
+                s1, w1, mem = inputs(c, pp, qq, th, prm, mem, True)
+                a1, b1 = -s1 - w1 * qq, w1 * pp
+                s2, w2, _ = inputs(
+                    c, pp + 0.5 * dt * a1, qq + 0.5 * dt * b1, th + 0.5 * dt * w1, prm, mem, False
+                )
+                a2, b2 = -s2 - w2 * (qq + 0.5 * dt * b1), w2 * (pp + 0.5 * dt * a1)
+                s3, w3, _ = inputs(
+                    c, pp + 0.5 * dt * a2, qq + 0.5 * dt * b2, th + 0.5 * dt * w2, prm, mem, False
+                )
+                a3, b3 = -s3 - w3 * (qq + 0.5 * dt * b2), w3 * (pp + 0.5 * dt * a2)
+                s4, w4, _ = inputs(c, pp + dt * a3, qq + dt * b3, th + dt * w3, prm, mem, False)
+                a4, b4 = -s4 - w4 * (qq + dt * b3), w4 * (pp + dt * a3)
+                pp_n = pp + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+                qq_n = qq + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
+                th_n = th + dt / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4)
+                if not (math.isfinite(pp_n) and math.isfinite(qq_n) and math.isfinite(th_n)):
+                    status = NON_FINITE
+                    break
+                peak_s = max(peak_s, abs(s1), abs(s2), abs(s3), abs(s4))
+                peak_w = max(peak_w, abs(w1), abs(w2), abs(w3), abs(w4))
+                path += dt / 6.0 * (abs(s1) + 2 * abs(s2) + 2 * abs(s3) + abs(s4))
+                last_sign, rev = reversal(s1, last_sign, rev, thr)
+                pp, qq, th = pp_n, qq_n, th_n
+                m = margin(pp, qq, prm)
+                low = min(low, m)
+                if m < -fov_tol:
+                    status = LOST
+                    last_out = (i + 1) * dt
+                    break
+                if not parked(pp, qq, th, park_e, park_th):
+                    last_out = (i + 1) * dt
+            store(
+                out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
+            )
+
+    @numba.njit(**JIT_OPTIONS)
+    def mix(z):
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+    @numba.njit(**JIT_OPTIONS)
+    def normal(seed, lane, frame, coord):
+        key = mix(
+            np.uint64(seed)
+            ^ mix(
+                np.uint64(lane) * np.uint64(0x9E3779B97F4A7C15)
+                + np.uint64(frame) * np.uint64(8)
+                + np.uint64(coord)
+            )
+        )
+        k2 = mix(key + np.uint64(0x632BE59BD9B4E019))
+        u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+        u2 = (float(k2 >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+    @numba.njit(**JIT_OPTIONS)
+    def seen(x, y, th, px, py):
+        """A floor point's (p, q): ahead of and to the right of the robot at (x, y, theta)."""
+        dx, dy = px - x, py - y
+        return dx * math.cos(th) + dy * math.sin(th), dx * math.sin(th) - dy * math.cos(th)
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def sampled(
+        ctrl, p0, q0, th0, lane_id, prm, horizon, period, latency, noise_px, line_length, seed,
+        park_e, park_th, fov_tol, out_f, out_i,
+    ):  # fmt: skip
+        n = p0.shape[0]
+        nframes = int(horizon / period + 0.5)
+        sub = 4
+        F = prm[2]
+        sig = noise_px / F  # on the floor [m]
+        thr = 0.01 * prm[0]
+        for k in numba.prange(n):
+            th = th0[k]
+            # the pose relative to E from (p, q, theta): E - r = p fwd + q right
+            x = -(p0[k] * math.cos(th) + q0[k] * math.sin(th))
+            y = -(p0[k] * math.sin(th) - q0[k] * math.cos(th))
+            c = ctrl[k]
+            mem = 0
+            status = OK
+            pp, qq = seen(x, y, th, 0.0, 0.0)
+            last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
+            peak_s = peak_w = path = 0.0
+            low = margin(pp, qq, prm)
+            last_sign = 0
+            rev = 0
+            buf_s = np.zeros(latency + 1)
+            buf_w = np.zeros(latency + 1)
+            for i in range(nframes):
+                pe, qe = seen(x, y, th, 0.0, 0.0)
+                pl, ql = seen(x, y, th, -line_length, 0.0)
+                if sig > 0.0:
+                    pe += sig * normal(seed, lane_id[k], i, 0)
+                    qe += sig * normal(seed, lane_id[k], i, 1)
+                    pl += sig * normal(seed, lane_id[k], i, 2)
+                    ql += sig * normal(seed, lane_id[k], i, 3)
+                ph = math.atan2(
+                    qe - ql, pe - pl
+                )  # the direction of travel in the image (phi = theta)
+                s_c, w_c, mem = inputs(c, pe, qe, ph, prm, mem, True)
+                buf_s[i % (latency + 1)] = s_c
+                buf_w[i % (latency + 1)] = w_c
+                if i >= latency:
+                    s_a = buf_s[(i - latency) % (latency + 1)]
+                    w_a = buf_w[(i - latency) % (latency + 1)]
+                else:
+                    s_a = w_a = 0.0
+                peak_s = max(peak_s, abs(s_a))
+                peak_w = max(peak_w, abs(w_a))
+                path += abs(s_a) * period
+                last_sign, rev = reversal(s_a, last_sign, rev, thr)
+                h = period / sub
+                gone = False
+                for _j in range(sub):  # the exact arc, E checked on the way
+                    th_n = th + w_a * h
+                    if abs(w_a) > 1e-12:
+                        r = s_a / w_a
+                        x += r * (math.sin(th_n) - math.sin(th))
+                        y -= r * (math.cos(th_n) - math.cos(th))
+                    else:
+                        x += s_a * math.cos(th) * h
+                        y += s_a * math.sin(th) * h
+                    th = th_n
+                    pp, qq = seen(x, y, th, 0.0, 0.0)
+                    m = margin(pp, qq, prm)
+                    low = min(low, m)
+                    if m < -fov_tol:
+                        gone = True
+                        break
+                if gone:
+                    status = LOST
+                    last_out = (i + 1) * period
+                    break
+                if not parked(pp, qq, th, park_e, park_th):
+                    last_out = (i + 1) * period
+            pp, qq = seen(x, y, th, 0.0, 0.0)
+            store(
+                out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
+            )
+
+    return continuous, sampled
+
+
+def _criteria() -> tuple[float, float, float]:
+    return (
+        float(get_default("endpoint.park_distance")),
+        math.radians(get_default("endpoint.park_heading_deg")),
+        float(get_default("endpoint.fov_tol")),
+    )
+
+
+def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float):
+    """Run the continuous loops (Eq. 10 in image features, each law) from the given starts (RK4).
+
+    Parameters
+    ----------
+    ctrl : numpy.ndarray
+        ``(n,)`` controller indices (:data:`.laws.CONTROLLER_NAMES`).
+    p0, q0, th0 : numpy.ndarray
+        ``(n,)`` the end point ahead and to the right [m], the heading [rad].
+    prm : numpy.ndarray
+        The parameters (:func:`.laws.parameters`).
+    horizon, dt : float
+        Length of the record and the step [s].
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``out_f (n, 9)``: final ``p, q, theta``, the last time not parked,
+        peak ``|s|``, peak ``|omega|``, path length, the least margin of E
+        inside the image; ``out_i (n, 3)``: status, reversals, memory.
+    """
+    continuous, _ = _kernels()
+    n = len(p0)
+    out_f = np.zeros((n, _NF))
+    out_i = np.zeros((n, _NI), dtype=np.int64)
+    park_e, park_th, tol = _criteria()
+    continuous(
+        np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
+        np.asarray(th0, float), prm, float(horizon), float(dt), park_e, park_th, tol, out_f, out_i,
+    )  # fmt: skip
+    return out_f, out_i
+
+
+def run_sampled(ctrl, p0, q0, th0, lane_id, prm, horizon: float, settings):
+    """Run the camera's loops: pixel noise, latency, inputs held over each frame (Eqs. 1, 10).
+
+    Parameters
+    ----------
+    ctrl, p0, q0, th0 : numpy.ndarray
+        As :func:`run_continuous`.
+    lane_id : numpy.ndarray
+        ``(n,)`` keys of the noise (the same pose sees the same noise under each controller).
+    prm : numpy.ndarray
+        The parameters.
+    horizon : float
+        Length of the record [s].
+    settings : tuple
+        ``(frame_rate, latency_frames, noise_px, line_length, seed)``.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        As :func:`run_continuous`.
+    """
+    _, sampled = _kernels()
+    fps, latency, noise_px, line_length, seed = settings
+    n = len(p0)
+    out_f = np.zeros((n, _NF))
+    out_i = np.zeros((n, _NI), dtype=np.int64)
+    park_e, park_th, tol = _criteria()
+    sampled(
+        np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
+        np.asarray(th0, float), np.asarray(lane_id, np.int64), prm, float(horizon), 1.0 / fps,
+        int(latency), float(noise_px), float(line_length), int(seed), park_e, park_th, tol,
+        out_f, out_i,
+    )  # fmt: skip
+    return out_f, out_i
+
+
+@dataclass(frozen=True)
+class MapResult:
+    """Every lane of a map, after the longer looks.
+
+    Attributes
+    ----------
+    ctrl, p0, q0, theta0 : numpy.ndarray
+        Controller index and start of each lane.
+    final_p, final_q, final_theta : numpy.ndarray
+        The state at the end of the record (or where E was lost).
+    park_time : numpy.ndarray
+        The last time the run was not parked (0 if it started parked).
+    peak_s, peak_omega, path_length : numpy.ndarray
+        Peak ``|s|`` [m/s], peak ``|omega|`` [rad/s], ``integral |s| dt`` [m].
+    fov_margin : numpy.ndarray
+        The least distance of E inside the image rectangle along the run [m].
+    reversals : numpy.ndarray
+        Sign changes of ``s`` (between speeds above 1 % of ``s_max``).
+    status : numpy.ndarray
+        ``ok``, ``lost`` (E left the image) or ``non_finite``.
+    outcome : numpy.ndarray
+        ``parked``, ``not_parked``, ``lost`` or ``failed``.
+    horizon : numpy.ndarray
+        The record's length each lane was judged on [s].
+    """
+
+    ctrl: np.ndarray
+    p0: np.ndarray
+    q0: np.ndarray
+    theta0: np.ndarray
+    final_p: np.ndarray
+    final_q: np.ndarray
+    final_theta: np.ndarray
+    park_time: np.ndarray
+    peak_s: np.ndarray
+    peak_omega: np.ndarray
+    path_length: np.ndarray
+    fov_margin: np.ndarray
+    reversals: np.ndarray
+    status: np.ndarray
+    outcome: np.ndarray
+    horizon: np.ndarray
+
+
+def _outcome(out_f, out_i, look) -> np.ndarray:
+    tail = float(get_default("endpoint.tail_fraction"))
+    ok = out_i[:, 0] == OK
+    parked = ok & (out_f[:, 3] <= (1.0 - tail) * look)
+    out = np.where(parked, "parked", "not_parked").astype(object)
+    out[out_i[:, 0] == LOST] = "lost"
+    out[out_i[:, 0] == NON_FINITE] = "failed"
+    return out
+
+
+def run_map(
+    ctrl, p0, q0, th0, prm, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None
+):
+    """Run and classify every lane, looking longer where a run has not parked for good (Eq. 10).
+
+    Parameters
+    ----------
+    ctrl, p0, q0, th0 : numpy.ndarray
+        ``(n,)`` controller indices and starts.
+    prm : numpy.ndarray
+        The parameters.
+    horizon : float
+        The first record's length [s].
+    dt : float, optional
+        RK4 step of the continuous loop.
+    sampled : tuple, optional
+        ``(frame_rate, latency_frames, noise_px, line_length, seed)``: the camera's loop instead.
+    pose_id : numpy.ndarray, optional
+        ``(n,)`` keys of the noise; default each lane its own.
+    progress : callable, optional
+        Called with the number of lanes done after each chunk.
+
+    Returns
+    -------
+    MapResult
+        Every lane; one not parked over its tail after ``endpoint.max_look``
+        horizons is ``not_parked``.
+    """
+    n = len(p0)
+    ctrl = np.asarray(ctrl, dtype=np.int64)
+    p0, q0, th0 = (np.asarray(a, dtype=float) for a in (p0, q0, th0))
+    lane_id = np.arange(n, dtype=np.int64) if pose_id is None else np.asarray(pose_id, np.int64)
+    out_f = np.zeros((n, _NF))
+    out_i = np.zeros((n, _NI), dtype=np.int64)
+    look = np.full(n, float(horizon))
+    chunk = int(get_default("endpoint.chunk"))
+
+    def run(idx, length):
+        for start in range(0, len(idx), chunk):
+            part = idx[start : start + chunk]
+            if sampled is None:
+                res = run_continuous(ctrl[part], p0[part], q0[part], th0[part], prm, length, dt)
+            else:
+                res = run_sampled(
+                    ctrl[part], p0[part], q0[part], th0[part], lane_id[part], prm, length, sampled
+                )
+            out_f[part], out_i[part] = res
+            if progress is not None:
+                progress(len(part))
+
+    run(np.arange(n), float(horizon))
+    max_look = float(get_default("endpoint.max_look"))
+    while True:
+        outcome = _outcome(out_f, out_i, look)
+        again = np.nonzero((outcome == "not_parked") & (look * 2 <= max_look * horizon))[0]
+        if again.size == 0:
+            break
+        look[again] *= 2
+        for length in np.unique(look[again]):
+            run(again[look[again] == length], float(length))
+    last = out_f[:, 3]
+    return MapResult(
+        ctrl=ctrl,
+        p0=p0,
+        q0=q0,
+        theta0=th0,
+        final_p=out_f[:, 0],
+        final_q=out_f[:, 1],
+        final_theta=out_f[:, 2],
+        park_time=np.where(last < 0, 0.0, last),
+        peak_s=out_f[:, 4],
+        peak_omega=out_f[:, 5],
+        path_length=out_f[:, 6],
+        fov_margin=out_f[:, 7],
+        reversals=out_i[:, 1],
+        status=np.array(STATUS_NAMES, dtype=object)[out_i[:, 0]],
+        outcome=outcome,
+        horizon=look,
+    )
+
+
+def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, float]:
+    """The RK4 kernel against a tight DOP853 reference (scipy) on sample lanes (Eq. 10).
+
+    The reference fixes the lane's memory at the start (the textbook law's
+    direction) and switches ours to the spin exactly where ``e`` reaches the
+    park radius (an event), where the kernel switches at the next step: the
+    error reported includes that timing (below ``dt`` times ``|e'|``).
+
+    Parameters
+    ----------
+    ctrl, p0, q0, th0 : numpy.ndarray
+        ``(n,)`` sample lanes.
+    prm : numpy.ndarray
+        The parameters.
+    horizon, dt : float
+        Record and RK4 step [s].
+
+    Returns
+    -------
+    dict
+        ``max_state_error`` (final ``p, q`` [m] and ``theta`` [rad]),
+        ``max_margin_error`` (the least margin of E in the image [m]),
+        ``lanes`` and the reference's tolerances.
+    """
+    from scipy.integrate import solve_ivp
+
+    rtol = get_default("endpoint.reference_rtol")
+    atol = get_default("endpoint.reference_atol")
+    out_f, out_i = run_continuous(ctrl, p0, q0, th0, prm, horizon, dt)
+    fn = laws.inputs_kernel()
+    ours = laws.CONTROLLER_NAMES.index("ours")
+    worst_state = worst_margin = 0.0
+    used = 0
+    for k in range(len(p0)):
+        if out_i[k, 0] != OK:
+            continue
+        c = int(ctrl[k])
+        _s, _w, mem0 = fn(c, p0[k], q0[k], th0[k], prm, 0, True)
+        mem = [mem0]
+
+        def rhs(_t, z, c=c, mem=mem):
+            s, w, _ = fn(c, z[0], z[1], z[2], prm, mem[0], False)
+            return [-s - w * z[1], w * z[0], w]
+
+        def reach(_t, z):
+            return math.hypot(z[0], z[1]) - prm[19]
+
+        reach.terminal = True
+        reach.direction = -1
+        z, t0, low = np.array([p0[k], q0[k], th0[k]]), 0.0, np.inf
+        while True:
+            events = reach if (c == ours and mem[0] == laws.MEM_APPROACH) else None
+            sol = solve_ivp(
+                rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol,
+                dense_output=True, events=events,
+            )  # fmt: skip
+            grid = np.linspace(t0, sol.t[-1], max(2, int((sol.t[-1] - t0) / dt) * 4 + 1))
+            zz = sol.sol(grid)
+            low = min(low, float(np.min(np.minimum.reduce(
+                [zz[0] - prm[3], prm[4] - zz[0], zz[1] - prm[5], prm[6] - zz[1]]
+            ))))  # fmt: skip
+            z, t0 = sol.y[:, -1], float(sol.t[-1])
+            if sol.status == 1 and t0 < horizon:
+                mem[0] = laws.MEM_SPIN
+                continue
+            break
+        worst_state = max(worst_state, float(np.max(np.abs(z - out_f[k, :3]))))
+        worst_margin = max(worst_margin, float(abs(low - out_f[k, 7])))
+        used += 1
+    return {
+        "lanes": used,
+        "max_state_error": worst_state,
+        "max_margin_error": worst_margin,
+        "reference_rtol": rtol,
+        "reference_atol": atol,
+    }
+
+
+def trajectory(
+    ctrl: int, p0: float, q0: float, th0: float, prm: np.ndarray, horizon: float, dt: float
+):
+    """One run, for plots and warm starts: RK4 on the features, with the pose (Eqs. 1, 10).
+
+    Parameters
+    ----------
+    ctrl : int
+        Controller index.
+    p0, q0, th0 : float
+        The start: E ahead and to the right [m], the heading [rad].
+    prm : numpy.ndarray
+        The parameters.
+    horizon, dt : float
+        Length and step [s].
+
+    Returns
+    -------
+    dict
+        ``t, p, q, theta, x, y, s, omega`` arrays (``x, y``: the robot
+        relative to E); shorter if E left the image.
+    """
+    fn = laws.inputs_kernel()
+    n = int(horizon / dt + 0.5)
+    rows = []
+    z = np.array([p0, q0, th0], dtype=float)
+    mem = 0
+
+    def f(z, mem, update):
+        s, w, mem = fn(int(ctrl), z[0], z[1], z[2], prm, mem, update)
+        return np.array([-s - w * z[1], w * z[0], w]), s, w, mem
+
+    for i in range(n + 1):
+        k1, s, w, mem = f(z, mem, True)
+        c, sn = math.cos(z[2]), math.sin(z[2])
+        rows.append(
+            (i * dt, z[0], z[1], z[2], -(z[0] * c + z[1] * sn), -(z[0] * sn - z[1] * c), s, w)
+        )
+        inside = min(z[0] - prm[3], prm[4] - z[0], z[1] - prm[5], prm[6] - z[1]) >= -1e-9
+        if i == n or not inside:
+            break
+        k2 = f(z + dt / 2 * k1, mem, False)[0]
+        k3 = f(z + dt / 2 * k2, mem, False)[0]
+        k4 = f(z + dt * k3, mem, False)[0]
+        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    arr = np.array(rows)
+    return {k: arr[:, i] for i, k in enumerate(("t", "p", "q", "theta", "x", "y", "s", "omega"))}

@@ -1,0 +1,527 @@
+r"""The end-point study: Brockett, proofs, maps, noisy maps, the predictive reference, one table.
+
+:func:`run_endpoint` takes a scenario with a ``[sensor]`` (the image
+rectangle) and ``[limits]`` ``s_max``, ``omega_max``, and runs, on a grid of
+``endpoint.n_u x n_v x n_theta`` starts (the end point at the centre of each
+image cell, headings in :math:`(-\pi, \pi]`):
+
+1. every controller's continuous map (:func:`.maps.run_map`), checked
+   against a tight DOP853 reference on sample lanes (:func:`.maps.validate`);
+2. the camera's loop with the sensor's pixel noise, frame rate and latency;
+3. the least time to park (:mod:`.reference`) on a sample of starts.
+
+It builds on Eqs. (1) and (10).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..defaults import get_default
+from ..numeric.scenario import Scenario
+from ..records import INTERNAL, Record
+from ..symbolic import endpoint as sym
+from . import laws, maps
+from .reference import least_time
+
+__all__ = [
+    "ControllerFigures",
+    "EndpointError",
+    "EndpointStudy",
+    "image_rectangle",
+    "run_endpoint",
+    "verdicts",
+    "write_maps_csv",
+]
+
+
+class EndpointError(ValueError):
+    """A scenario the end-point study cannot run; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class ControllerFigures(Record):
+    """One controller on one map (continuous or the camera's loop).
+
+    Attributes
+    ----------
+    name : str
+        The controller.
+    ours : bool
+        Whether it is ours.
+    success_fraction : float
+        Share of the starts that parked (E within the park distance, the
+        heading within the park angle, over the record's tail) without E
+        leaving the image.
+    fov_violations : int
+        Starts from which E left the image.
+    median_time, worst_time : float or None
+        Time to park over the parked runs [s].
+    median_path_length : float or None
+        ``integral |s| dt`` over the parked runs, median [m].
+    peak_s, peak_omega : float
+        The largest ``|s|`` [m/s] and ``|omega|`` [rad/s] of any run.
+    reversals : int
+        Sign changes of ``s``, all runs.
+    worst_reversals : int
+        The most in one run.
+    outcomes : dict
+        Outcome name -> number of starts.
+    """
+
+    name: str
+    ours: bool
+    success_fraction: float
+    fov_violations: int
+    median_time: float | None
+    worst_time: float | None
+    median_path_length: float | None
+    peak_s: float
+    peak_omega: float
+    reversals: int
+    worst_reversals: int
+    outcomes: dict
+
+
+@dataclass(frozen=True)
+class EndpointStudy(Record):
+    """Everything ``linetrack endpoint`` reports.
+
+    Attributes
+    ----------
+    scenario : str
+        Its name.
+    image : dict
+        The image rectangle on the floor (``p_min, p_max, q_min, q_max`` [m]),
+        ``a`` (the shorter of its forward and backward extents) and ``b``
+        (the longer lateral one).
+    limits : dict
+        ``s_max``, ``omega_max``.
+    brockett : dict
+        :func:`..symbolic.endpoint.brockett`, with ``smooth_static_feedback_possible``.
+    fov_guarantee : dict
+        ``lambda``, ``lambda_max = k a^3/(b^2 sqrt(a^2 + b^2))`` and ``holds``.
+    grid : dict
+        ``n_u, n_v, n_theta, poses, horizon, dt``.
+    proofs : list
+        ``{"name", "claim", "ok"}`` of :func:`..symbolic.endpoint.proofs`.
+    controllers : tuple of ControllerFigures
+        The headline table (continuous loop).
+    noisy : tuple of ControllerFigures
+        The same on the camera's loop.
+    noise : dict
+        The camera loop's settings.
+    validation : dict
+        The RK4 maps against DOP853.
+    reference : dict
+        The least time to park on a sample, and ours' time over it.
+    loops_per_second : dict
+        Throughput in this run; not in the JSON (byte-identical per input).
+    """
+
+    scenario: str
+    image: dict
+    limits: dict
+    brockett: dict
+    fov_guarantee: dict
+    grid: dict
+    proofs: list
+    controllers: tuple
+    noisy: tuple
+    noise: dict
+    validation: dict
+    reference: dict
+    loops_per_second: dict = field(metadata=INTERNAL)
+    maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
+    noisy_maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
+    params: np.ndarray = field(metadata=INTERNAL, repr=False)
+    paths: dict = field(metadata=INTERNAL, repr=False)
+
+    @property
+    def all_proved(self) -> bool:
+        """Whether every symbolic claim was confirmed."""
+        return all(p["ok"] for p in self.proofs)
+
+    def row(self, name: str, camera: bool = False) -> ControllerFigures:
+        """One controller's row (no equation).
+
+        Parameters
+        ----------
+        name : str
+            A controller name.
+        camera : bool
+            The camera loop's table instead.
+
+        Returns
+        -------
+        ControllerFigures
+            Its row.
+        """
+        return next(r for r in (self.noisy if camera else self.controllers) if r.name == name)
+
+
+def image_rectangle(scenario: Scenario) -> tuple[float, float, float, float]:
+    """The image rectangle on the floor, ``(p_min, p_max, q_min, q_max)`` (Eq. 1 scaled by ``h/f``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With a ``[sensor]``.
+
+    Returns
+    -------
+    tuple of float
+        Ahead (``p``) and to the right (``q``) of the robot [m].
+
+    Raises
+    ------
+    EndpointError
+        Without a ``[sensor]``.
+    """
+    if scenario.sensor is None:
+        raise EndpointError(
+            "sensor.resolution: the end-point study needs a [sensor] (the image rectangle)"
+        )
+    u0, u1, v0, v1 = scenario.sensor.bounds
+    k = scenario.h / scenario.f
+    return (u0 * k, u1 * k, v0 * k, v1 * k)
+
+
+def _check(scenario: Scenario) -> tuple[float, float, float, float]:
+    lim = scenario.limits
+    if lim is None or lim.s_max is None:
+        raise EndpointError(
+            "limits.s_max: the scenario needs [limits] with s_max and omega_max (the speed is a control)"
+        )
+    rect = image_rectangle(scenario)
+    half = min(-rect[0], rect[1], -rect[2], rect[3])
+    if not half > 0:
+        raise EndpointError(
+            f"sensor.principal_point = {list(scenario.sensor.principal_point)!r}: must lie inside the image"
+        )
+    ep = scenario.endpoint
+    if not ep.park_radius < half:
+        raise EndpointError(
+            f"endpoint.park_radius = {ep.park_radius!r}: must be below the image's smallest "
+            f"half-extent on the floor, {half:.6g} m"
+        )
+    park = get_default("endpoint.park_distance")
+    if not ep.park_radius < park:
+        raise EndpointError(
+            f"endpoint.park_radius = {ep.park_radius!r}: must be below the park distance {park:g} m"
+        )
+    return rect
+
+
+def _cells(lo: float, hi: float, n: int) -> np.ndarray:
+    return lo + (np.arange(n) + 0.5) * (hi - lo) / n
+
+
+def _figures(name: str, res: maps.MapResult) -> ControllerFigures:
+    good = res.outcome == "parked"
+    ts, ls = res.park_time[good], res.path_length[good]
+    names, counts = np.unique(res.outcome.astype(str), return_counts=True)
+    return ControllerFigures(
+        name=name,
+        ours=name == "ours",
+        success_fraction=float(good.mean()),
+        fov_violations=int((res.outcome == "lost").sum()),
+        median_time=float(np.median(ts)) if ts.size else None,
+        worst_time=float(ts.max()) if ts.size else None,
+        median_path_length=float(np.median(ls)) if ls.size else None,
+        peak_s=float(res.peak_s.max()),
+        peak_omega=float(res.peak_omega.max()),
+        reversals=int(res.reversals.sum()),
+        worst_reversals=int(res.reversals.max()),
+        outcomes={str(k): int(v) for k, v in zip(names, counts, strict=True)},
+    )
+
+
+def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
+    return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
+
+
+def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
+    """Run the whole end-point study (Section VII, problem 2; Eqs. 1, 10).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With ``[sensor]`` and ``[limits]`` ``s_max``, ``omega_max``; ``[endpoint]`` for gains and sizes.
+    progress : callable, optional
+        ``progress(lanes_done, lanes_total)``, for a progress bar.
+
+    Returns
+    -------
+    EndpointStudy
+        The tables, the maps and the proofs.
+
+    Raises
+    ------
+    EndpointError
+        Without ``[sensor]`` or ``limits.s_max``, or a park radius that does not fit.
+    """
+    rect = _check(scenario)
+    ep, lim, sn = scenario.endpoint, scenario.limits, scenario.sensor
+    assert lim is not None and sn is not None
+    prm = laws.parameters(scenario, rect)
+    a = min(-rect[0], rect[1])
+    b = max(-rect[2], rect[3])
+    lam_max = float(sym.fov_rate_limit().subs({sym.k: ep.ours_k, sym.a: a, sym.b: b}))
+    us, vs = _cells(*sn.bounds[:2], ep.n_u), _cells(*sn.bounds[2:], ep.n_v)
+    ths = -math.pi + (np.arange(ep.n_theta) + 1) * 2 * math.pi / ep.n_theta
+    U, Vv, TH = np.meshgrid(us, vs, ths, indexing="ij")
+    k = scenario.h / scenario.f
+    P, Q, TH = (U * k).ravel(), (Vv * k).ravel(), TH.ravel()
+    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n = P.size
+    ctrl = np.repeat(np.arange(n_ctrl), n)
+    p0, q0, th0 = np.tile(P, n_ctrl), np.tile(Q, n_ctrl), np.tile(TH, n_ctrl)
+    pose_id = np.tile(np.arange(n), n_ctrl)
+    total = [0]
+    budget = 2 * n * n_ctrl
+
+    def tick(m):
+        total[0] += m
+        if progress is not None:
+            progress(min(total[0], budget), budget)
+
+    t0 = time.perf_counter()
+    cont = maps.run_map(ctrl, p0, q0, th0, prm, ep.horizon, dt=ep.dt, progress=tick)
+    t_cont = time.perf_counter() - t0
+    rng = np.random.default_rng(ep.seed)
+    m = int(get_default("endpoint.validate"))
+    validation: dict = {"controllers": {}}
+    for i, name in enumerate(laws.CONTROLLER_NAMES):
+        lanes = np.nonzero(ctrl == i)[0]
+        pick = np.sort(rng.choice(lanes, size=min(m, lanes.size), replace=False))
+        validation["controllers"][name] = maps.validate(
+            ctrl[pick], p0[pick], q0[pick], th0[pick], prm, ep.horizon, ep.dt
+        )
+    validation["max_state_error"] = max(
+        v["max_state_error"] for v in validation["controllers"].values()
+    )
+    # a verdict needs the error well below the parking tolerance
+    validation["ok"] = bool(
+        validation["max_state_error"] < 0.1 * get_default("endpoint.park_distance")
+    )
+    rows = tuple(
+        _figures(name, _subset(cont, ctrl == i)) for i, name in enumerate(laws.CONTROLLER_NAMES)
+    )
+    fps = sn.frame_rate or 30.0
+    settings = (fps, sn.latency_frames, sn.noise_px, ep.line_length, ep.seed)
+    t0 = time.perf_counter()
+    noisy = maps.run_map(
+        ctrl, p0, q0, th0, prm, ep.horizon, sampled=settings, pose_id=pose_id, progress=tick
+    )
+    t_noisy = time.perf_counter() - t0
+    noisy_rows = tuple(
+        _figures(name, _subset(noisy, ctrl == i)) for i, name in enumerate(laws.CONTROLLER_NAMES)
+    )
+    reference = _reference(scenario, prm, rect, cont, n, P, Q, TH)
+    paths = _paths(prm, rect, ep.horizon, ep.dt)
+    br = sym.brockett()
+    return EndpointStudy(
+        scenario=scenario.name,
+        image={
+            "p_min": rect[0],
+            "p_max": rect[1],
+            "q_min": rect[2],
+            "q_max": rect[3],
+            "a": a,
+            "b": b,
+            "resolution": list(sn.resolution),
+            "focal_px": sn.focal_px,
+        },
+        limits={"s_max": lim.s_max, "omega_max": lim.omega_max},
+        brockett=br,
+        fov_guarantee={
+            "lambda": ep.ours_lambda,
+            "lambda_max": lam_max,
+            "holds": bool(ep.ours_lambda <= lam_max),
+        },
+        grid={
+            "n_u": ep.n_u,
+            "n_v": ep.n_v,
+            "n_theta": ep.n_theta,
+            "poses": int(n),
+            "horizon": ep.horizon,
+            "dt": ep.dt,
+        },
+        proofs=[{"name": q.name, "claim": q.claim, "ok": q.ok} for q in sym.proofs()],
+        controllers=rows,
+        noisy=noisy_rows,
+        noise={
+            "frame_rate": fps,
+            "latency_frames": sn.latency_frames,
+            "noise_px": sn.noise_px,
+            "sigma_floor": sn.noise_px * k,
+            "line_length": ep.line_length,
+        },
+        validation=validation,
+        reference=reference,
+        loops_per_second={"continuous": n * n_ctrl / t_cont, "camera": n * n_ctrl / t_noisy},
+        maps=cont,
+        noisy_maps=noisy,
+        params=prm,
+        paths=paths,
+    )
+
+
+def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
+    ep = scenario.endpoint
+    ours = laws.CONTROLLER_NAMES.index("ours")
+    rng = np.random.default_rng(ep.seed + 1)
+    pick = np.sort(rng.choice(n, size=min(ep.mpc_samples, n), replace=False))
+    park_d = get_default("endpoint.park_distance")
+    park_th = math.radians(get_default("endpoint.park_heading_deg"))
+    rows, ratios = [], []
+    for j in pick:
+        lane = ours * n + j
+        t_ours = float(cont.park_time[lane]) if cont.outcome[lane] == "parked" else None
+        guess = None
+        if t_ours is not None:
+            tr = maps.trajectory(ours, P[j], Q[j], TH[j], prm, t_ours + ep.dt, ep.dt)
+            guess = tr
+        best = least_time(
+            P[j], Q[j], TH[j], s_max=prm[0], omega_max=prm[1], rect=rect,
+            park_distance=park_d, park_heading=park_th, guess=guess,
+        )  # fmt: skip
+        rows.append(
+            {
+                "p0": float(P[j]),
+                "q0": float(Q[j]),
+                "theta0": float(TH[j]),
+                "least_time": best,
+                "ours": t_ours,
+            }
+        )
+        if best is not None and t_ours is not None and best > 0:
+            ratios.append(t_ours / best)
+    return {
+        "poses": len(rows),
+        "solved": sum(r["least_time"] is not None for r in rows),
+        "median_ratio": float(np.median(ratios)) if ratios else None,
+        "worst_ratio": float(np.max(ratios)) if ratios else None,
+        "rows": rows,
+    }
+
+
+def _paths(prm, rect, horizon, dt) -> dict:
+    """Runs from representative starts: beside E, behind it, and facing away from the line."""
+    a, b = rect[1], rect[3]
+    starts = {
+        "E beside the robot": (0.0, -0.8 * b, 0.4),
+        "E behind, to the right": (-0.8 * a, 0.6 * b, -0.3),
+        "E in a corner, facing away": (0.85 * a, 0.85 * b, 0.9 * math.pi),
+    }
+    return {
+        label: {
+            name: maps.trajectory(i, pp, qq, th, prm, horizon, dt)
+            for i, name in enumerate(laws.CONTROLLER_NAMES)
+        }
+        for label, (pp, qq, th) in starts.items()
+    }
+
+
+def write_maps_csv(study: EndpointStudy, path) -> None:
+    """The maps as CSV, one row per controller and start (Eqs. 1, 10; byte-identical per input).
+
+    Parameters
+    ----------
+    study : EndpointStudy
+        A finished study.
+    path : str or pathlib.Path
+        Where to write.
+    """
+    import csv
+    import io
+
+    res, nres = study.maps, study.noisy_maps
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(
+        [
+            "controller", "p0", "q0", "theta0", "outcome", "park_time", "path_length", "peak_s",
+            "peak_omega", "reversals", "fov_margin", "look_horizon", "camera_outcome",
+            "camera_park_time", "camera_reversals",
+        ]
+    )  # fmt: skip
+    for k in range(res.p0.size):
+        w.writerow(
+            [
+                laws.CONTROLLER_NAMES[res.ctrl[k]],
+                f"{res.p0[k]:.6g}",
+                f"{res.q0[k]:.6g}",
+                f"{res.theta0[k]:.6g}",
+                res.outcome[k],
+                f"{res.park_time[k]:.4g}",
+                f"{res.path_length[k]:.4g}",
+                f"{res.peak_s[k]:.4g}",
+                f"{res.peak_omega[k]:.4g}",
+                int(res.reversals[k]),
+                f"{res.fov_margin[k]:.4g}",
+                f"{res.horizon[k]:g}",
+                nres.outcome[k],
+                f"{nres.park_time[k]:.4g}",
+                int(nres.reversals[k]),
+            ]
+        )
+    from ..files import atomic_write
+
+    atomic_write(path, buf.getvalue())
+
+
+def verdicts(study: EndpointStudy) -> list[str]:
+    """The study's findings as sentences, every number from the study (Section VII; Eqs. 1, 10, 14).
+
+    Parameters
+    ----------
+    study : EndpointStudy
+        A finished study.
+
+    Returns
+    -------
+    list of str
+        Markdown bullet lines: Brockett, ours against the best other, the camera loop, the least time.
+    """
+    ours = study.row("ours")
+    best = max((r for r in study.controllers if not r.ours), key=lambda r: r.success_fraction)
+    n_ours = study.row("ours", camera=True)
+    n_best = max((r for r in study.noisy if not r.ours), key=lambda r: r.success_fraction)
+    proved = sum(p["ok"] for p in study.proofs)
+    fg = study.fov_guarantee
+
+    def pct(x: float) -> str:
+        return f"{100 * x:.2f} %"
+
+    def t(x):
+        return "-" if x is None else f"{x:.3g} s"
+
+    lines = [
+        "- The paper's law cannot park: it never uses the position along the line and its speed "
+        "is constant. No continuous static feedback of the pose can (Brockett's condition fails, "
+        f"shown in sympy); {proved} of {len(study.proofs)} claims are confirmed.",
+        f"- Over {study.grid['poses']} starts with the end point in view, ours parks from "
+        f"{pct(ours.success_fraction)} with {ours.fov_violations} field-of-view violations "
+        f"(median {t(ours.median_time)}, worst {t(ours.worst_time)}, {ours.reversals} reversals; "
+        f"lambda = {fg['lambda']:g} <= {fg['lambda_max']:.3g}, the proved bound); the best "
+        f"other, {best.name}, from {pct(best.success_fraction)} with {best.fov_violations} "
+        f"violations (median {t(best.median_time)}).",
+        f"- With {study.noise['noise_px']:g} px of noise and {study.noise['latency_frames']} frame "
+        f"of latency, ours parks from {pct(n_ours.success_fraction)} ({n_ours.fov_violations} "
+        f"violations); the best other, {n_best.name}, from {pct(n_best.success_fraction)}: the "
+        "polar laws' bearing of the end point is noise once it is under the robot.",
+    ]
+    ref = study.reference
+    if ref["median_ratio"] is not None:
+        lines.append(
+            f"- The least time to park (CasADi, IPOPT, hard bounds, terminal constraint) on "
+            f"{ref['solved']} sample starts: ours takes {ref['median_ratio']:.3g} times it "
+            f"(median), {ref['worst_ratio']:.3g} times at worst."
+        )
+    return lines
