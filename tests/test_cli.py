@@ -40,11 +40,13 @@ def test_check_table(capsys):
 
 @pytest.fixture
 def small_direction(monkeypatch):
-    """The report's directed-line study on a coarse grid (the full one is chapter 9's)."""
+    """The report's Section VII studies on coarse grids (the full ones are chapters 9 and 10's)."""
     from linetrack_analysis.numeric import scenario
 
     for key, value in (("n_y", 8), ("n_theta", 16), ("mpc_n_y", 1), ("mpc_n_theta", 1)):
         monkeypatch.setitem(scenario.DIRECTION_DEFAULTS, key, value)
+    for key, value in (("n_u", 4), ("n_v", 3), ("n_theta", 8), ("mpc_samples", 1)):
+        monkeypatch.setitem(scenario.ENDPOINT_DEFAULTS, key, value)
 
 
 def test_report_writes_markdown_and_json(tmp_path, small_direction):
@@ -63,6 +65,9 @@ def test_report_writes_markdown_and_json(tmp_path, small_direction):
     direction = json.loads((out / "direction" / "direction.json").read_text())
     assert direction["grid"]["poses"] == 8 * 16
     assert next(r for r in direction["controllers"] if r["ours"])["violations"] == 0
+    endpoint = json.loads((out / "endpoint" / "endpoint.json").read_text())
+    assert endpoint["grid"]["poses"] == 4 * 3 * 8
+    assert next(r for r in endpoint["controllers"] if r["ours"])["fov_violations"] == 0
 
 
 def test_report_is_reproducible(tmp_path, small_direction):
@@ -76,6 +81,8 @@ def test_report_is_reproducible(tmp_path, small_direction):
         "simulation/summary.json",
         "direction/direction.json",
         "direction/direction_maps.csv",
+        "endpoint/endpoint.json",
+        "endpoint/endpoint_maps.csv",
     ):
         assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
 

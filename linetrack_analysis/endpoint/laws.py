@@ -5,7 +5,11 @@ from the image features ``(p, q, phi)`` (the end point ahead of and to the
 right of the robot, in metres on the floor, and the line's direction), with
 a small integer memory per lane: the textbook law's direction of travel
 (fixed at the start, as the book prescribes), ours' mode (approach or
-spin, with a hysteresis of a factor 2 on the park radius). Both inputs are
+spin, with a hysteresis of a factor 2 on the park radius) and the spin's
+direction, chosen once when the spin starts (the shorter way round) and
+kept while the heading is more than 90 degrees off: near the reversed
+heading, noise on the measured heading would otherwise flip the turn every
+frame and hold the robot there. Both inputs are
 then scaled by one common factor into ``|s| <= s_max``,
 ``|omega| <= omega_max``: the system has no drift, so the path is kept
 (proof ``driftless``).
@@ -38,7 +42,7 @@ PARAMS = (
     "ours_k", "ours_lambda", "ours_k_theta", "park_radius",
 )  # fmt: skip
 MEM_FORWARD, MEM_BACKWARD = 1, 2  # the textbook law's direction
-MEM_APPROACH, MEM_SPIN = 1, 2  # ours' mode
+MEM_APPROACH, MEM_SPIN, MEM_SPIN_BACK = 1, 2, 3  # ours' mode: the spin turns left, or right
 
 
 def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> np.ndarray:
@@ -147,14 +151,18 @@ def inputs_kernel():
                 mem = MEM_APPROACH
             if update:
                 if mem == MEM_APPROACH and e <= prm[19]:
-                    mem = MEM_SPIN
-                elif mem == MEM_SPIN and e > 2.0 * prm[19]:
+                    # the spin's direction, chosen once: the shorter way round
+                    mem = MEM_SPIN if th <= 0.0 else MEM_SPIN_BACK
+                elif mem != MEM_APPROACH and e > 2.0 * prm[19]:
                     mem = MEM_APPROACH
             if mem == MEM_APPROACH:
                 s, w = approach(e, al, 1.0 if pp >= 0.0 else -1.0, prm[16], prm[17])
             else:
                 s = 0.0
-                w = spin(th, prm[18])
+                if abs(th) <= 0.5 * math.pi:
+                    w = spin(th, prm[18])
+                else:  # keep turning the chosen way: noise at the reversed heading cannot flip it
+                    w = prm[18] * abs(th) * (1.0 if mem == MEM_SPIN else -1.0)
         scale = 1.0
         if abs(s) * scale > prm[0]:
             scale = prm[0] / abs(s)

@@ -518,7 +518,8 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
             ))))  # fmt: skip
             z, t0 = sol.y[:, -1], float(sol.t[-1])
             if sol.status == 1 and t0 < horizon:
-                mem[0] = laws.MEM_SPIN
+                heading = math.atan2(math.sin(z[2]), math.cos(z[2]))
+                mem[0] = laws.MEM_SPIN if heading <= 0.0 else laws.MEM_SPIN_BACK
                 continue
             break
         worst_state = max(worst_state, float(np.max(np.abs(z - out_f[k, :3]))))

@@ -192,7 +192,7 @@ def brockett() -> dict[str, object]:
 
 
 def polar_coordinates() -> dict[str, sp.Expr]:
-    r"""The polar coordinates of the pose about :math:`E` (Siegwart and Nourbakhsh, sec. 3.6).
+    r"""The polar coordinates of the pose about :math:`E` (of the unicycle's pose, Eq. 10; Siegwart and Nourbakhsh, sec. 3.6).
 
     Returns
     -------
@@ -232,7 +232,7 @@ def polar_dynamics() -> dict[str, sp.Expr]:
 
 
 def textbook_law() -> tuple[sp.Expr, sp.Expr]:
-    r"""The textbook polar law ``(v, omega)`` (Siegwart and Nourbakhsh, sec. 3.6; Corke).
+    r"""The textbook polar law ``(v, omega)`` for the unicycle of Eq. (10) (Siegwart and Nourbakhsh, sec. 3.6; Corke).
 
     Returns
     -------
@@ -243,7 +243,7 @@ def textbook_law() -> tuple[sp.Expr, sp.Expr]:
 
 
 def aicardi_law() -> tuple[sp.Expr, sp.Expr]:
-    r"""Aicardi, Casalino, Bicchi and Balestrino's law ``(u, omega)`` in ``(e, alpha, theta_A)``.
+    r"""Aicardi, Casalino, Bicchi and Balestrino's law ``(u, omega)`` in ``(e, alpha, theta_A)`` (Eq. 10's unicycle).
 
     Returns
     -------
@@ -257,7 +257,7 @@ def aicardi_law() -> tuple[sp.Expr, sp.Expr]:
 
 
 def ours_approach() -> tuple[sp.Expr, sp.Expr]:
-    r"""Ours, the approach mode ``(s, omega)`` in the bearing :math:`\alpha` and distance ``e`` of :math:`E`.
+    r"""Ours, the approach mode ``(s, omega)`` in the bearing :math:`\alpha` and distance ``e`` of :math:`E` (Eqs. 1, 10).
 
     Returns
     -------
@@ -271,6 +271,12 @@ def ours_approach() -> tuple[sp.Expr, sp.Expr]:
 def ours_spin() -> sp.Expr:
     r"""Ours, the spin mode: ``omega = -k_theta phi`` with ``s = 0`` (``phi = theta`` wrapped, Eq. 10).
 
+    Beyond ``|phi| > pi/2`` the kernel keeps the direction it chose when the
+    spin began (the shorter way round), ``omega = k_theta |phi| d`` with
+    ``d = +1`` for a left turn, so
+    noise on ``phi`` near ``pi`` cannot flip the turn; the two agree at
+    ``|phi| = pi/2`` on the side the turn approaches from.
+
     Returns
     -------
     sympy.Expr
@@ -280,7 +286,7 @@ def ours_spin() -> sp.Expr:
 
 
 def fov_rate_limit() -> sp.Expr:
-    r"""The largest :math:`\lambda` for which ours keeps :math:`E` in the image rectangle.
+    r"""The largest :math:`\lambda` for which ours keeps :math:`E` in the image rectangle (Eqs. 1, 10).
 
     Returns
     -------
