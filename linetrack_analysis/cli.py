@@ -620,9 +620,15 @@ def _cmd_endpoint(args: argparse.Namespace) -> int:
     ref = study.reference
     if ref["median_ratio"] is not None:
         print(
-            f"least time to park (CasADi/IPOPT) on {ref['solved']} of {ref['poses']} sample starts: "
-            f"ours takes {ref['median_ratio']:.3g}x it (median), {ref['worst_ratio']:.3g}x (worst)"
+            f"shortest time to park found by IPOPT (CasADi, {ref['intervals']} intervals) on "
+            f"{ref['solved']} of {ref['poses']} sample starts: ours takes "
+            f"{ref['median_ratio']:.3g}x it (median), {ref['worst_ratio']:.3g}x (worst)"
         )
+    val = study.validation
+    print(
+        f"RK4 maps against DOP853: positions within {val['max_position_error']:.2g} m, headings "
+        f"within {val['max_heading_error']:.2g} rad: {'ok' if val['ok'] else 'NOT ok'}"
+    )
     for path in paths:
         print(f"wrote {path}")
     return 0

@@ -186,7 +186,8 @@ def test_rk4_matches_dop853(setup):
     p0, q0, th0 = _starts(rect, 3, 2)
     for c in range(len(laws.CONTROLLER_NAMES)):
         v = maps.validate(np.full(3, c), p0, q0, th0, prm, 10.0, 0.02)
-        assert v["max_state_error"] < 1e-3 and v["max_margin_error"] < 1e-3
+        assert v["max_position_error"] < 1e-3 and v["max_heading_error"] < 1e-3
+        assert v["max_margin_error"] < 1e-3
 
 
 def test_camera_loop_is_independent_of_chunks(setup, monkeypatch):
@@ -202,7 +203,7 @@ def test_camera_loop_is_independent_of_chunks(setup, monkeypatch):
     assert np.array_equal(a.final_p, b.final_p) and np.array_equal(a.outcome, b.outcome)
 
 
-def test_noise_makes_the_polar_laws_spin_but_not_ours(setup):
+def test_noise_keeps_the_polar_laws_from_parking_but_not_ours(setup):
     _, rect, prm = setup
     p0, q0, th0 = _starts(rect, 40, 4)
     for c, name in enumerate(laws.CONTROLLER_NAMES):
@@ -215,6 +216,8 @@ def test_noise_makes_the_polar_laws_spin_but_not_ours(setup):
         assert (clean.outcome == "parked").mean() > 0.8, name
         if name == "ours":
             assert (noisy.outcome == "parked").all()
+        else:  # the bearing of E is noise once E is under the robot: they do not settle
+            assert (noisy.outcome == "parked").mean() < 0.2, name
 
 
 def test_cli_json_keys_and_byte_identical_csv(tmp_path, capsys):
@@ -242,6 +245,7 @@ def test_cli_json_keys_and_byte_identical_csv(tmp_path, capsys):
         ("endpoint", "n_u", 1),
         ("limits", "s_max", 0.0),
         ("endpoint", "park_radius", 0.5),
+        ("endpoint", "line_length", 0.5),
         ("endpoint", "mystery", 1),
     ],
 )

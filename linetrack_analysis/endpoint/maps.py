@@ -475,9 +475,10 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
     Returns
     -------
     dict
-        ``max_state_error`` (final ``p, q`` [m] and ``theta`` [rad]),
-        ``max_margin_error`` (the least margin of E in the image [m]),
-        ``lanes`` and the reference's tolerances.
+        ``max_position_error`` (final ``p, q`` [m]), ``max_heading_error``
+        (final ``theta`` [rad]), ``max_margin_error`` (the least margin of E in
+        the image [m]), ``lanes`` (the lanes where E stayed in the image) and
+        the reference's tolerances.
     """
     from scipy.integrate import solve_ivp
 
@@ -486,7 +487,7 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
     out_f, out_i = run_continuous(ctrl, p0, q0, th0, prm, horizon, dt)
     fn = laws.inputs_kernel()
     ours = laws.CONTROLLER_NAMES.index("ours")
-    worst_state = worst_margin = 0.0
+    worst_pos = worst_head = worst_margin = 0.0
     used = 0
     for k in range(len(p0)):
         if out_i[k, 0] != OK:
@@ -522,12 +523,14 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
                 mem[0] = laws.MEM_SPIN if heading <= 0.0 else laws.MEM_SPIN_BACK
                 continue
             break
-        worst_state = max(worst_state, float(np.max(np.abs(z - out_f[k, :3]))))
+        worst_pos = max(worst_pos, float(np.max(np.abs(z[:2] - out_f[k, :2]))))
+        worst_head = max(worst_head, abs(float(z[2] - out_f[k, 2])))
         worst_margin = max(worst_margin, float(abs(low - out_f[k, 7])))
         used += 1
     return {
         "lanes": used,
-        "max_state_error": worst_state,
+        "max_position_error": worst_pos,
+        "max_heading_error": worst_head,
         "max_margin_error": worst_margin,
         "reference_rtol": rtol,
         "reference_atol": atol,
@@ -572,7 +575,7 @@ def trajectory(
         rows.append(
             (i * dt, z[0], z[1], z[2], -(z[0] * c + z[1] * sn), -(z[0] * sn - z[1] * c), s, w)
         )
-        inside = min(z[0] - prm[3], prm[4] - z[0], z[1] - prm[5], prm[6] - z[1]) >= -1e-9
+        inside = min(z[0] - prm[3], prm[4] - z[0], z[1] - prm[5], prm[6] - z[1]) >= -_criteria()[2]
         if i == n or not inside:
             break
         k2 = f(z + dt / 2 * k1, mem, False)[0]

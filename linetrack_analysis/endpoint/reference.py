@@ -8,9 +8,11 @@ node, and a **terminal constraint**: parked (``p^2 + q^2 <= d^2``, the heading
 within the parking angle of a multiple of ``2 pi``; both turning directions
 are tried). The terminal constraint is what makes it stabilising: a
 quadratic stage cost without terminal ingredients is known not to park the
-unicycle. Its ``T`` bounds what any controller could achieve from that
-start; the predictive controller run in closed loop would solve one such
-problem per frame, out of reach on a map of :math:`10^5` starts, so the
+unicycle. IPOPT returns a local optimum of the discretised problem (the
+image bound holds at the nodes, the inputs are constant over each
+interval): the shortest time found, a yardstick rather than a certified
+lower bound. The predictive controller run in closed loop would solve one
+such problem per frame, out of reach on a map of :math:`10^5` starts, so the
 open-loop optimum is reported on a sample.
 """
 
@@ -20,7 +22,10 @@ import math
 
 import numpy as np
 
-__all__ = ["least_time"]
+__all__ = ["INTERVALS", "least_time"]
+
+#: RK4 intervals of the free final time.
+INTERVALS = 40
 
 
 def least_time(
@@ -33,7 +38,7 @@ def least_time(
     rect: tuple[float, float, float, float],
     park_distance: float,
     park_heading: float,
-    intervals: int = 40,
+    intervals: int = INTERVALS,
     guess=None,
 ) -> float | None:
     """The least time to park from one start (Eqs. 1, 10 with hard bounds; Section VII).
@@ -56,7 +61,8 @@ def least_time(
     Returns
     -------
     float or None
-        The least time [s] over both turning directions; None if IPOPT found no feasible path.
+        The shortest time found [s] over both turning directions; None if IPOPT found no
+        feasible path.
     """
     import casadi as ca
 

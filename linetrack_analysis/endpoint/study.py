@@ -26,7 +26,7 @@ from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
 from ..symbolic import endpoint as sym
 from . import laws, maps
-from .reference import least_time
+from .reference import INTERVALS, least_time
 
 __all__ = [
     "ControllerFigures",
@@ -209,6 +209,13 @@ def _check(scenario: Scenario) -> tuple[float, float, float, float]:
             f"endpoint.park_radius = {ep.park_radius!r}: must be below the image's smallest "
             f"half-extent on the floor, {half:.6g} m"
         )
+    if not ep.line_length < -rect[0]:
+        raise EndpointError(
+            f"endpoint.line_length = {ep.line_length!r}: the line point behind E must be in view when "
+            f"parked, below the image's backward extent on the floor, {-rect[0]:.6g} m"
+        )
+    if not scenario.sensor.frame_rate:
+        raise EndpointError("sensor.frame_rate: the camera loop needs the sensor's frame rate")
     park = get_default("endpoint.park_distance")
     if not ep.park_radius < park:
         raise EndpointError(
@@ -285,10 +292,10 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     total = [0]
     budget = 2 * n * n_ctrl
 
-    def tick(m):
+    def tick(m):  # longer looks add to the total as they come
         total[0] += m
         if progress is not None:
-            progress(min(total[0], budget), budget)
+            progress(total[0], max(budget, total[0]))
 
     t0 = time.perf_counter()
     cont = maps.run_map(ctrl, p0, q0, th0, prm, ep.horizon, dt=ep.dt, progress=tick)
@@ -302,17 +309,19 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
         validation["controllers"][name] = maps.validate(
             ctrl[pick], p0[pick], q0[pick], th0[pick], prm, ep.horizon, ep.dt
         )
-    validation["max_state_error"] = max(
-        v["max_state_error"] for v in validation["controllers"].values()
-    )
-    # a verdict needs the error well below the parking tolerance
+    vals = validation["controllers"].values()
+    validation["max_position_error"] = max(v["max_position_error"] for v in vals)
+    validation["max_heading_error"] = max(v["max_heading_error"] for v in vals)
+    # a verdict needs the errors well below the parking tolerances
     validation["ok"] = bool(
-        validation["max_state_error"] < 0.1 * get_default("endpoint.park_distance")
+        validation["max_position_error"] < 0.1 * get_default("endpoint.park_distance")
+        and validation["max_heading_error"]
+        < 0.1 * math.radians(get_default("endpoint.park_heading_deg"))
     )
     rows = tuple(
         _figures(name, _subset(cont, ctrl == i)) for i, name in enumerate(laws.CONTROLLER_NAMES)
     )
-    fps = sn.frame_rate or 30.0
+    fps = float(sn.frame_rate or 0.0)
     settings = (fps, sn.latency_frames, sn.noise_px, ep.line_length, ep.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
@@ -404,6 +413,7 @@ def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
             ratios.append(t_ours / best)
     return {
         "poses": len(rows),
+        "intervals": INTERVALS,
         "solved": sum(r["least_time"] is not None for r in rows),
         "median_ratio": float(np.median(ratios)) if ratios else None,
         "worst_ratio": float(np.max(ratios)) if ratios else None,
@@ -413,11 +423,10 @@ def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
 
 def _paths(prm, rect, horizon, dt) -> dict:
     """Runs from representative starts: beside E, behind it, and facing away from the line."""
-    a, b = rect[1], rect[3]
     starts = {
-        "E beside the robot": (0.0, -0.8 * b, 0.4),
-        "E behind, to the right": (-0.8 * a, 0.6 * b, -0.3),
-        "E in a corner, facing away": (0.85 * a, 0.85 * b, 0.9 * math.pi),
+        "E beside the robot": (0.0, 0.8 * rect[2], 0.4),
+        "E behind, to the right": (0.8 * rect[0], 0.6 * rect[3], -0.3),
+        "E in a corner, facing away": (0.85 * rect[1], 0.85 * rect[3], 0.9 * math.pi),
     }
     return {
         label: {
@@ -502,6 +511,15 @@ def verdicts(study: EndpointStudy) -> list[str]:
     def t(x):
         return "-" if x is None else f"{x:.3g} s"
 
+    if fg["holds"]:
+        bound = (
+            f"lambda = {fg['lambda']:g} <= {fg['lambda_max']:.3g}, so E stays in the image by proof"
+        )
+    else:
+        bound = (
+            f"lambda = {fg['lambda']:g} is above the proved bound {fg['lambda_max']:.3g}: "
+            "E in the image is not guaranteed"
+        )
     lines = [
         "- The paper's law cannot park: it never uses the position along the line and its speed "
         "is constant. No continuous static feedback of the pose can (Brockett's condition fails, "
@@ -509,19 +527,23 @@ def verdicts(study: EndpointStudy) -> list[str]:
         f"- Over {study.grid['poses']} starts with the end point in view, ours parks from "
         f"{pct(ours.success_fraction)} with {ours.fov_violations} field-of-view violations "
         f"(median {t(ours.median_time)}, worst {t(ours.worst_time)}, {ours.reversals} reversals; "
-        f"lambda = {fg['lambda']:g} <= {fg['lambda_max']:.3g}, the proved bound); the best "
-        f"other, {best.name}, from {pct(best.success_fraction)} with {best.fov_violations} "
-        f"violations (median {t(best.median_time)}).",
+        f"{bound}); the best other, {best.name}, from {pct(best.success_fraction)} with "
+        f"{best.fov_violations} violations (median {t(best.median_time)}).",
         f"- With {study.noise['noise_px']:g} px of noise and {study.noise['latency_frames']} frame "
         f"of latency, ours parks from {pct(n_ours.success_fraction)} ({n_ours.fov_violations} "
-        f"violations); the best other, {n_best.name}, from {pct(n_best.success_fraction)}: the "
-        "polar laws' bearing of the end point is noise once it is under the robot.",
+        f"violations); the best other, {n_best.name}, from {pct(n_best.success_fraction)}.",
     ]
+    if not study.validation["ok"]:
+        lines.append(
+            "- The RK4 maps differ from the DOP853 reference by more than a tenth of the parking "
+            "tolerance: treat the figures above with care."
+        )
     ref = study.reference
     if ref["median_ratio"] is not None:
         lines.append(
-            f"- The least time to park (CasADi, IPOPT, hard bounds, terminal constraint) on "
-            f"{ref['solved']} sample starts: ours takes {ref['median_ratio']:.3g} times it "
-            f"(median), {ref['worst_ratio']:.3g} times at worst."
+            f"- The shortest time to park that IPOPT finds (CasADi, {ref['intervals']} intervals, hard "
+            f"bounds at the nodes, a terminal constraint; a local optimum) on {ref['solved']} sample "
+            f"starts: ours takes {ref['median_ratio']:.3g} times it (median), "
+            f"{ref['worst_ratio']:.3g} times at worst."
         )
     return lines

@@ -67,9 +67,9 @@ from functools import cache
 import sympy as sp
 
 from .directed import Proof, directed_feature
-from .geometry import project_floor_point
+from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
-from .symbols import f, h, omega, s, theta, x, y
+from .symbols import c1, c3, f, h, omega, s, theta, x, y
 
 __all__ = [
     "CONTROLLERS",
@@ -164,9 +164,11 @@ def brockett() -> dict[str, object]:
     -------
     dict
         ``preimages``: every solution ``(s, theta, omega)`` of
-        ``(s cos theta, s sin theta, omega) = (0, eps, 0)`` with ``eps != 0``;
-        ``onto``: whether any has ``|theta| < pi/2`` (a neighbourhood of the
-        goal's heading), False; ``input_rank``: the rank of the input
+        ``(s cos theta, s sin theta, omega) = (0, eps, 0)`` with ``eps > 0``
+        (all at ``cos theta = 0``); ``forced_speed``: the speeds with
+        ``s cos theta = 0`` where ``cos theta != 0`` (only ``0``, which gives
+        ``s sin theta = 0 != eps``); ``onto``: whether a heading near the
+        goal's reaches ``(0, eps, 0)``, False; ``input_rank``: the rank of the input
         matrix at the goal, 2 of 3 (the linearisation is not stabilisable);
         ``smooth_static_feedback_possible``: False.
     """
@@ -178,12 +180,19 @@ def brockett() -> dict[str, object]:
         for th_val in sp.solve(sp.Eq(s_val * sp.cos(theta), 0), theta):
             if _is_zero(s_val * sp.sin(th_val) - eps):
                 sols.append({s: s_val, theta: th_val, omega: sp.Integer(0)})
-    near = [sol for sol in sols if sp.simplify(sp.cos(sol[theta])) != 0]
+    # the direct argument near the goal's heading: with cos(theta) != 0, s cos(theta) = 0 forces
+    # s = 0, and then s sin(theta) = 0, never eps
+    th_near = sp.Symbol("theta_near", real=True)
+    forced = sp.solve(sp.Eq(s * sp.cos(th_near), 0), s)  # sympy: cos(theta_near) generic, != 0
+    near = [sv for sv in forced if not _is_zero((sv * sp.sin(th_near)) - eps) and sv != 0]
+    reaches = any(_is_zero(sv * sp.sin(th_near) - eps) for sv in forced)
+    near = near or ([True] if reaches else [])
     field = sp.Matrix([s * sp.cos(theta), s * sp.sin(theta), omega])
     G = field.jacobian([s, omega]).subs(theta, 0)
     A = field.jacobian([x, y, theta]).subs({s: 0, omega: 0})
     return {
         "preimages": [{str(k_): str(v_) for k_, v_ in sol.items()} for sol in sols],
+        "forced_speed": [str(sv) for sv in forced],
         "onto": bool(near),
         "input_rank": int(G.rank()),
         "drift_jacobian_zero": bool(A == sp.zeros(3, 3)),
@@ -346,15 +355,18 @@ def proofs() -> tuple[Proof, ...]:
         and all(_is_zero(r.subs({s: tau * s, omega: tau * omega}) - tau * r) for r in fd),
         "homogeneous of degree 1 in (s, omega)",
     )
-    law14 = control_law()
+    n1, n3 = normalised_line()
+    law14 = control_law().subs({c1: n1, c3: n3}, simultaneous=True)  # the law of the pose
     xdot = s * sp.cos(theta)
     add(
         "paper_passes_the_end",
-        "the paper's law (14) never uses x (the position along the line), and with its constant s "
-        "> 0 the robot's x' = s cos(theta) > 0 near the goal: it drives past E",
-        sp.diff(law14, x) == 0
+        "the paper's law (14), written as a function of the pose through Eqs. (3), (5), depends on "
+        "y and theta but not on x (the position along the line), and with its constant s > 0 the "
+        "robot's x' = s cos(theta) > 0 near the goal: it drives past E",
+        _is_zero(sp.diff(law14, x))
+        and law14.has(y)
         and sp.ask(sp.Q.positive(xdot.subs({theta: 0, s: sp.Symbol("s_p", positive=True)}))),
-        law14,
+        sp.simplify(law14),
     )
     br = brockett()
     add(
@@ -504,13 +516,19 @@ def proofs() -> tuple[Proof, ...]:
         _is_zero(at_limit) and sp.ask(sp.Q.positive(grows)) and ok_p,
         f"on the face: {on_face}; d(q^2 e)/d(q^2) = {grows}",
     )
-    p0_rate = sp.simplify(fd[0].subs({p: 0, q: q_e}).subs(sub).subs({alpha: sp.pi / 2, sigma: 1}))
+    # as p -> 0 from either side (cos(alpha) -> 0, sigma = sign(p)), d|p|/dt -> lambda e > 0: |p|
+    # grows near 0 on both sides, so p never reaches 0 and never changes sign
+    edge = [
+        sp.simplify(fwd_rate.subs(sigma, sg).subs(alpha, a0))
+        for sg in (1, -1)
+        for a0 in (sp.pi / 2, -sp.pi / 2)
+    ]
     add(
         "ours_no_reversal",
-        "ours: at p = 0 (E beside the robot, sigma = +1) p' = lambda e > 0, so p never changes "
-        "sign and s = k p never reverses",
-        _is_zero(p0_rate - lam * e),
-        p0_rate,
+        "ours: as p -> 0 from either side, d|p|/dt -> lambda e > 0, so p never reaches 0 and never "
+        "changes sign, and s = k p never reverses (a start at p = 0 takes sigma = +1 and leaves at once)",
+        all(_is_zero(v - lam * e) for v in edge),
+        edge,
     )
     w_bound = sp.maximum(
         (sp.sin(alpha) * (k * sp.cos(alpha) + lam)).subs({k: 1, lam: 1}),
@@ -519,9 +537,14 @@ def proofs() -> tuple[Proof, ...]:
     )
     add(
         "ours_inputs",
-        "ours: |s| = k |p| <= k a_max and |omega| <= k/2 + lambda (at k = lambda = 1 the largest "
-        "|omega| is 3 sqrt(3)/4 < 3/2), so a common scaling into the limits is bounded below",
-        sp.simplify(w_bound - 3 * sp.sqrt(3) / 4) == 0,
+        "ours: |s| = k |p| <= k a_max and |omega| <= k |sin(alpha) cos(alpha)| + lambda |sin(alpha)| "
+        "<= k/2 + lambda (sin(alpha) cos(alpha) = sin(2 alpha)/2), so a common scaling into the limits "
+        "is bounded below (at k = lambda = 1 the largest |omega| is 3 sqrt(3)/4)",
+        _is_zero(sp.expand(w_o.subs(sigma, 1)) - (k * sp.sin(2 * alpha) / 2 + lam * sp.sin(alpha)))
+        and _is_zero(
+            sp.expand(w_o.subs(sigma, -1)) - (k * sp.sin(2 * alpha) / 2 - lam * sp.sin(alpha))
+        )
+        and sp.simplify(w_bound - 3 * sp.sqrt(3) / 4) == 0,
         w_bound,
     )
     Tb = T0 * sp.exp(-lam * tau)
