@@ -52,7 +52,8 @@ def test_every_number_of_the_findings_is_printed_by_a_chapter():
     found = _section("What it found")
     robot = _section("From the paper to your robot").split("```", 1)[0]
     direction = _section("Section VII: a directed line").split("```", 1)[0]
-    findings = found[found.index("The numbers below") :] + robot + direction
+    endpoint = _section("Section VII: parking on the end point").split("```", 1)[0]
+    findings = found[found.index("The numbers below") :] + robot + direction + endpoint
     numbers = _result_numbers(findings)
     assert len(numbers) > 20  # the check has something to check
     outputs = _notebook_outputs()
