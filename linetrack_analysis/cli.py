@@ -444,12 +444,11 @@ def _direction_scenario(path: str | None):
     return direction_scenario()
 
 
-def _run_direction(scenario):
+def _run_study(run, error, scenario, desc: str):
+    """Run a Section VII study with a progress bar; its own error becomes an input error (exit 2)."""
     from tqdm import tqdm
 
-    from .direction.study import DirectionError, run_direction
-
-    with tqdm(total=1, unit="run", file=sys.stderr, disable=None, desc="direction maps") as bar:
+    with tqdm(total=1, unit="run", file=sys.stderr, disable=None, desc=desc) as bar:
 
         def progress(done: int, total: int) -> None:
             bar.total = total
@@ -457,9 +456,15 @@ def _run_direction(scenario):
             bar.refresh()
 
         try:
-            return run_direction(scenario, progress=progress)
-        except DirectionError as exc:
+            return run(scenario, progress=progress)
+        except error as exc:
             raise InputError(f"scenario: {exc}") from None
+
+
+def _run_direction(scenario):
+    from .direction.study import DirectionError, run_direction
+
+    return _run_study(run_direction, DirectionError, scenario, "direction maps")
 
 
 def _write_direction(study, out: Path) -> list[Path]:
@@ -541,21 +546,9 @@ def _endpoint_scenario(path: str | None):
 
 
 def _run_endpoint(scenario):
-    from tqdm import tqdm
-
     from .endpoint.study import EndpointError, run_endpoint
 
-    with tqdm(total=1, unit="run", file=sys.stderr, disable=None, desc="end-point maps") as bar:
-
-        def progress(done: int, total: int) -> None:
-            bar.total = total
-            bar.n = done
-            bar.refresh()
-
-        try:
-            return run_endpoint(scenario, progress=progress)
-        except EndpointError as exc:
-            raise InputError(f"scenario: {exc}") from None
+    return _run_study(run_endpoint, EndpointError, scenario, "end-point maps")
 
 
 def _write_endpoint(study, out: Path) -> list[Path]:

@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric.counter_noise import normal
 from ..numeric.rodas import JIT_OPTIONS
 from . import laws
 
@@ -133,27 +134,6 @@ def _kernels():
             store(
                 out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
             )
-
-    @numba.njit(**JIT_OPTIONS)
-    def mix(z):
-        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-        return z ^ (z >> np.uint64(31))
-
-    @numba.njit(**JIT_OPTIONS)
-    def normal(seed, lane, frame, coord):
-        key = mix(
-            np.uint64(seed)
-            ^ mix(
-                np.uint64(lane) * np.uint64(0x9E3779B97F4A7C15)
-                + np.uint64(frame) * np.uint64(8)
-                + np.uint64(coord)
-            )
-        )
-        k2 = mix(key + np.uint64(0x632BE59BD9B4E019))
-        u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
-        u2 = (float(k2 >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
-        return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
     @numba.njit(**JIT_OPTIONS)
     def seen(x, y, th, px, py):

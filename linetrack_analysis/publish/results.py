@@ -40,6 +40,17 @@ def _stored(name: str) -> Any | None:
         return pickle.load(fh)
 
 
+def _packaged(name: str):
+    """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated."""
+    from importlib import resources
+
+    from ..numeric.scenario import load_scenario
+
+    packaged = resources.files("linetrack_analysis").joinpath(f"scenarios/{name}")
+    with resources.as_file(packaged) as path:
+        return load_scenario(path)
+
+
 def store(
     folder: Path,
     *,
@@ -110,13 +121,7 @@ def direction_scenario():
     Scenario
         The default scenario of ``linetrack direction``.
     """
-    from importlib import resources
-
-    from ..numeric.scenario import load_scenario
-
-    packaged = resources.files("linetrack_analysis").joinpath("scenarios/direction.toml")
-    with resources.as_file(packaged) as path:
-        return load_scenario(path)
+    return _packaged("direction.toml")
 
 
 def direction_study():
@@ -140,13 +145,7 @@ def endpoint_scenario():
     Scenario
         The default scenario of ``linetrack endpoint``.
     """
-    from importlib import resources
-
-    from ..numeric.scenario import load_scenario
-
-    packaged = resources.files("linetrack_analysis").joinpath("scenarios/endpoint.toml")
-    with resources.as_file(packaged) as path:
-        return load_scenario(path)
+    return _packaged("endpoint.toml")
 
 
 def endpoint_study():
