@@ -270,3 +270,27 @@ def test_a_scenario_without_an_image_or_speed_limit_is_refused(tmp_path, capsys)
     scen.write_text(_toml(d))
     assert main(["endpoint", "--scenario", str(scen), "--out", str(tmp_path / "o")]) == 2
     assert "sensor.resolution" in capsys.readouterr().err
+
+
+def test_going_on_from_a_record_equals_one_longer_run(setup):
+    """The longer looks go on from the saved state: the same bytes as one run over the whole record."""
+    _, rect, prm = setup
+    p0, q0, th0 = _starts(rect, 24, 5)
+    ctrl = np.arange(24) % 4
+    settings_ = (30.0, 2, 0.5, 0.1, 3)
+    for kind in ("continuous", "camera"):
+        if kind == "continuous":
+            whole = maps.run_continuous(ctrl, p0, q0, th0, prm, 8.0, 0.02)
+            carry = maps._carry(24)
+            maps.run_continuous(ctrl, p0, q0, th0, prm, 4.0, 0.02, carry, 0)
+            rest = maps.run_continuous(ctrl, p0, q0, th0, prm, 8.0, 0.02, carry, 200)
+        else:
+            lanes = np.arange(24)
+            whole = maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 8.0, settings_)
+            carry = maps._carry(24, 2)
+            maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 4.0, settings_, carry, 0)
+            rest = maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 8.0, settings_, carry, 120)
+        ok = whole[1][:, 0] == maps.OK
+        assert np.array_equal(whole[0][ok], rest[0][ok]) and np.array_equal(
+            whole[1][ok], rest[1][ok]
+        )

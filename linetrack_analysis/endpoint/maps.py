@@ -76,6 +76,24 @@ def _kernels():
         out_i[k, 2] = mem
 
     @numba.njit(**JIT_OPTIONS)
+    def keep(
+        carry_f, carry_i, k, a, b, th, last_out, peak_s, peak_w, path, low, mem, status, sign, rev
+    ):
+        """The lane's whole state, to go on from it over a longer record."""
+        carry_f[k, 0] = a
+        carry_f[k, 1] = b
+        carry_f[k, 2] = th
+        carry_f[k, 3] = last_out
+        carry_f[k, 4] = peak_s
+        carry_f[k, 5] = peak_w
+        carry_f[k, 6] = path
+        carry_f[k, 7] = low
+        carry_i[k, 0] = mem
+        carry_i[k, 1] = status
+        carry_i[k, 2] = sign
+        carry_i[k, 3] = rev
+
+    @numba.njit(**JIT_OPTIONS)
     def reversal(s, last_sign, rev, thr):
         if abs(s) > thr:
             sg = 1 if s > 0 else -1
@@ -85,21 +103,31 @@ def _kernels():
         return last_sign, rev
 
     @numba.njit(parallel=True, **JIT_OPTIONS)
-    def continuous(ctrl, p0, q0, th0, prm, horizon, dt, park_e, park_th, fov_tol, out_f, out_i):
+    def continuous(
+        ctrl, p0, q0, th0, prm, horizon, dt, park_e, park_th, fov_tol, out_f, out_i,
+        carry_f, carry_i, start,
+    ):  # fmt: skip
         n = p0.shape[0]
         nsteps = int(horizon / dt + 0.5)
         thr = 0.01 * prm[0]
         for k in numba.prange(n):
-            pp, qq, th = p0[k], q0[k], th0[k]
             c = ctrl[k]
-            mem = 0
-            status = OK
-            last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
-            peak_s = peak_w = path = 0.0
-            low = margin(pp, qq, prm)
-            last_sign = 0
-            rev = 0
-            for i in range(nsteps):
+            if start == 0:
+                pp, qq, th = p0[k], q0[k], th0[k]
+                mem = 0
+                status = OK
+                last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
+                peak_s = peak_w = path = 0.0
+                low = margin(pp, qq, prm)
+                last_sign = 0
+                rev = 0
+            else:  # go on from where the last record ended
+                pp, qq, th = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
+                last_out, peak_s, peak_w = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
+                path, low = carry_f[k, 6], carry_f[k, 7]
+                mem, status = carry_i[k, 0], carry_i[k, 1]
+                last_sign, rev = carry_i[k, 2], carry_i[k, 3]
+            for i in range(start, nsteps):
                 s1, w1, mem = inputs(c, pp, qq, th, prm, mem, True)
                 a1, b1 = -s1 - w1 * qq, w1 * pp
                 s2, w2, _ = inputs(
@@ -134,6 +162,10 @@ def _kernels():
             store(
                 out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
             )
+            keep(
+                carry_f, carry_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, mem, status,
+                last_sign, rev,
+            )  # fmt: skip
 
     @numba.njit(**JIT_OPTIONS)
     def seen(x, y, th, px, py):
@@ -144,7 +176,7 @@ def _kernels():
     @numba.njit(parallel=True, **JIT_OPTIONS)
     def sampled(
         ctrl, p0, q0, th0, lane_id, prm, horizon, period, latency, noise_px, line_length, seed,
-        park_e, park_th, fov_tol, out_f, out_i,
+        park_e, park_th, fov_tol, out_f, out_i, carry_f, carry_i, start,
     ):  # fmt: skip
         n = p0.shape[0]
         nframes = int(horizon / period + 0.5)
@@ -153,22 +185,32 @@ def _kernels():
         sig = noise_px / F  # on the floor [m]
         thr = 0.01 * prm[0]
         for k in numba.prange(n):
-            th = th0[k]
-            # the pose relative to E from (p, q, theta): E - r = p fwd + q right
-            x = -(p0[k] * math.cos(th) + q0[k] * math.sin(th))
-            y = -(p0[k] * math.sin(th) - q0[k] * math.cos(th))
             c = ctrl[k]
-            mem = 0
-            status = OK
-            pp, qq = seen(x, y, th, 0.0, 0.0)
-            last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
-            peak_s = peak_w = path = 0.0
-            low = margin(pp, qq, prm)
-            last_sign = 0
-            rev = 0
             buf_s = np.zeros(latency + 1)
             buf_w = np.zeros(latency + 1)
-            for i in range(nframes):
+            if start == 0:
+                th = th0[k]
+                # the pose relative to E from (p, q, theta): E - r = p fwd + q right
+                x = -(p0[k] * math.cos(th) + q0[k] * math.sin(th))
+                y = -(p0[k] * math.sin(th) - q0[k] * math.cos(th))
+                mem = 0
+                status = OK
+                pp, qq = seen(x, y, th, 0.0, 0.0)
+                last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
+                peak_s = peak_w = path = 0.0
+                low = margin(pp, qq, prm)
+                last_sign = 0
+                rev = 0
+            else:  # go on from where the last record ended, the latency buffer included
+                x, y, th = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
+                last_out, peak_s, peak_w = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
+                path, low = carry_f[k, 6], carry_f[k, 7]
+                mem, status = carry_i[k, 0], carry_i[k, 1]
+                last_sign, rev = carry_i[k, 2], carry_i[k, 3]
+                for j in range(latency + 1):
+                    buf_s[j] = carry_f[k, 8 + j]
+                    buf_w[j] = carry_f[k, 9 + latency + j]
+            for i in range(start, nframes):
                 pe, qe = seen(x, y, th, 0.0, 0.0)
                 pl, ql = seen(x, y, th, -line_length, 0.0)
                 if sig > 0.0:
@@ -219,6 +261,13 @@ def _kernels():
             store(
                 out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
             )
+            keep(
+                carry_f, carry_i, k, x, y, th, last_out, peak_s, peak_w, path, low, mem, status,
+                last_sign, rev,
+            )  # fmt: skip
+            for j in range(latency + 1):
+                carry_f[k, 8 + j] = buf_s[j]
+                carry_f[k, 9 + latency + j] = buf_w[j]
 
     return continuous, sampled
 
@@ -231,7 +280,13 @@ def _criteria() -> tuple[float, float, float]:
     )
 
 
-def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float):
+def _carry(n: int, latency: int = 0, carry=None):
+    if carry is None:
+        return np.zeros((n, 8 + 2 * (latency + 1))), np.zeros((n, 4), dtype=np.int64)
+    return carry
+
+
+def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None, start: int = 0):
     """Run the continuous loops (Eq. 10 in image features, each law) from the given starts (RK4).
 
     Parameters
@@ -244,6 +299,11 @@ def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float):
         The parameters (:func:`.laws.parameters`).
     horizon, dt : float
         Length of the record and the step [s].
+    carry : tuple of numpy.ndarray, optional
+        ``(carry_f, carry_i)``: each lane's whole state, written at the end
+        of the record; with ``start > 0``, read first and gone on from.
+    start : int
+        Steps already run (0: from the starts).
 
     Returns
     -------
@@ -251,20 +311,25 @@ def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float):
         ``out_f (n, 9)``: final ``p, q, theta``, the last time not parked,
         peak ``|s|``, peak ``|omega|``, path length, the least margin of E
         inside the image; ``out_i (n, 3)``: status, reversals, memory.
+        Going on over a longer record gives what one run over it would.
     """
     continuous, _ = _kernels()
     n = len(p0)
     out_f = np.zeros((n, _NF))
     out_i = np.zeros((n, _NI), dtype=np.int64)
     park_e, park_th, tol = _criteria()
+    cf, ci = _carry(n, 0, carry)
     continuous(
         np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
         np.asarray(th0, float), prm, float(horizon), float(dt), park_e, park_th, tol, out_f, out_i,
+        cf, ci, int(start),
     )  # fmt: skip
     return out_f, out_i
 
 
-def run_sampled(ctrl, p0, q0, th0, lane_id, prm, horizon: float, settings):
+def run_sampled(
+    ctrl, p0, q0, th0, lane_id, prm, horizon: float, settings, carry=None, start: int = 0
+):
     """Run the camera's loops: pixel noise, latency, inputs held over each frame (Eqs. 1, 10).
 
     Parameters
@@ -279,6 +344,10 @@ def run_sampled(ctrl, p0, q0, th0, lane_id, prm, horizon: float, settings):
         Length of the record [s].
     settings : tuple
         ``(frame_rate, latency_frames, noise_px, line_length, seed)``.
+    carry : tuple of numpy.ndarray, optional
+        As :func:`run_continuous` (the latency buffer included).
+    start : int
+        Frames already run (0: from the starts).
 
     Returns
     -------
@@ -291,11 +360,12 @@ def run_sampled(ctrl, p0, q0, th0, lane_id, prm, horizon: float, settings):
     out_f = np.zeros((n, _NF))
     out_i = np.zeros((n, _NI), dtype=np.int64)
     park_e, park_th, tol = _criteria()
+    cf, ci = _carry(n, int(latency), carry)
     sampled(
         np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
         np.asarray(th0, float), np.asarray(lane_id, np.int64), prm, float(horizon), 1.0 / fps,
         int(latency), float(noise_px), float(line_length), int(seed), park_e, park_th, tol,
-        out_f, out_i,
+        out_f, out_i, cf, ci, int(start),
     )  # fmt: skip
     return out_f, out_i
 
@@ -390,17 +460,27 @@ def run_map(
     out_i = np.zeros((n, _NI), dtype=np.int64)
     look = np.full(n, float(horizon))
     chunk = int(get_default("endpoint.chunk"))
+    latency = 0 if sampled is None else int(sampled[1])
+    carry_f, carry_i = _carry(n, latency)
+    step = dt if sampled is None else 1.0 / sampled[0]
 
-    def run(idx, length):
-        for start in range(0, len(idx), chunk):
-            part = idx[start : start + chunk]
+    def run(idx, length, done=0.0):
+        """Run lanes to ``length``, going on from their state at ``done`` [s]."""
+        start = int(done / step + 0.5)
+        for first in range(0, len(idx), chunk):
+            part = idx[first : first + chunk]
+            cf, ci = carry_f[part], carry_i[part]
             if sampled is None:
-                res = run_continuous(ctrl[part], p0[part], q0[part], th0[part], prm, length, dt)
+                res = run_continuous(
+                    ctrl[part], p0[part], q0[part], th0[part], prm, length, dt, (cf, ci), start
+                )
             else:
                 res = run_sampled(
-                    ctrl[part], p0[part], q0[part], th0[part], lane_id[part], prm, length, sampled
-                )
+                    ctrl[part], p0[part], q0[part], th0[part], lane_id[part], prm, length, sampled,
+                    (cf, ci), start,
+                )  # fmt: skip
             out_f[part], out_i[part] = res
+            carry_f[part], carry_i[part] = cf, ci
             if progress is not None:
                 progress(len(part))
 
@@ -413,7 +493,7 @@ def run_map(
             break
         look[again] *= 2
         for length in np.unique(look[again]):
-            run(again[look[again] == length], float(length))
+            run(again[look[again] == length], float(length), float(length) / 2)
     last = out_f[:, 3]
     return MapResult(
         ctrl=ctrl,

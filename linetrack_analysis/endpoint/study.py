@@ -105,6 +105,11 @@ class EndpointStudy(Record):
         :func:`..symbolic.endpoint.brockett`, with ``smooth_static_feedback_possible``.
     fov_guarantee : dict
         ``lambda``, ``lambda_max = k a^3/(b^2 sqrt(a^2 + b^2))`` and ``holds``.
+    ours_rate : dict
+        ``c_min``, the least common scaling of ours' inputs into the limits
+        (``min(1, s_max/(k max|p|), omega_max/(k/2 + lambda))``, proof
+        ``ours_inputs``), and ``rate = k c_min``, the exponential rate of the
+        distance's bound (proof ``ours_rate``) [1/s].
     grid : dict
         ``n_u, n_v, n_theta, poses, horizon, dt``.
     proofs : list
@@ -128,6 +133,7 @@ class EndpointStudy(Record):
     limits: dict
     brockett: dict
     fov_guarantee: dict
+    ours_rate: dict
     grid: dict
     proofs: list
     controllers: tuple
@@ -145,6 +151,40 @@ class EndpointStudy(Record):
     def all_proved(self) -> bool:
         """Whether every symbolic claim was confirmed."""
         return all(p["ok"] for p in self.proofs)
+
+    def losses(self, edge: float = 0.15) -> dict:
+        """Where E was lost, per controller, on the continuous map (Eqs. 1, 10).
+
+        Parameters
+        ----------
+        edge : float
+            The outer band of the image, as a share of each half-extent.
+
+        Returns
+        -------
+        dict
+            Controller name -> ``lost`` (starts), ``near_edge`` (share of
+            those with E in the outer band), ``behind`` (share with E behind
+            the robot), ``reversed_behind`` (share of all starts with E
+            behind whose run reversed).
+        """
+        res, img, n = self.maps, self.image, self.grid["poses"]
+        near = (
+            (res.p0 > (1 - edge) * img["p_max"]) | (res.p0 < (1 - edge) * img["p_min"])
+            | (res.q0 > (1 - edge) * img["q_max"]) | (res.q0 < (1 - edge) * img["q_min"])
+        )  # fmt: skip
+        behind = res.p0 < 0
+        out = {}
+        for i, name in enumerate(laws.CONTROLLER_NAMES):
+            part = slice(i * n, (i + 1) * n)
+            lost = res.outcome[part] == "lost"
+            out[name] = {
+                "lost": int(lost.sum()),
+                "near_edge": float(near[part][lost].mean()) if lost.any() else None,
+                "behind": float(behind[part][lost].mean()) if lost.any() else None,
+                "reversed_behind": float((res.reversals[part][behind[part]] > 0).mean()),
+            }
+        return out
 
     def row(self, name: str, camera: bool = False) -> ControllerFigures:
         """One controller's row (no equation).
@@ -353,6 +393,7 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
             "lambda_max": lam_max,
             "holds": bool(ep.ours_lambda <= lam_max),
         },
+        ours_rate=_rate(ep, lim, rect),
         grid={
             "n_u": ep.n_u,
             "n_v": ep.n_v,
@@ -381,6 +422,14 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     )
 
 
+def _rate(ep, lim, rect) -> dict:
+    p_far = max(-rect[0], rect[1])
+    c_min = min(
+        1.0, lim.s_max / (ep.ours_k * p_far), lim.omega_max / (ep.ours_k / 2 + ep.ours_lambda)
+    )
+    return {"c_min": c_min, "rate": ep.ours_k * c_min}
+
+
 def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
     ep = scenario.endpoint
     ours = laws.CONTROLLER_NAMES.index("ours")
@@ -388,14 +437,16 @@ def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
     pick = np.sort(rng.choice(n, size=min(ep.mpc_samples, n), replace=False))
     park_d = get_default("endpoint.park_distance")
     park_th = math.radians(get_default("endpoint.park_heading_deg"))
-    rows, ratios = [], []
+    rows, ratios, approach = [], [], []
     for j in pick:
         lane = ours * n + j
         t_ours = float(cont.park_time[lane]) if cont.outcome[lane] == "parked" else None
-        guess = None
+        guess, t_reach = None, None
         if t_ours is not None:
             tr = maps.trajectory(ours, P[j], Q[j], TH[j], prm, t_ours + ep.dt, ep.dt)
             guess = tr
+            inside = np.nonzero(np.hypot(tr["p"], tr["q"]) <= prm[19])[0]
+            t_reach = float(tr["t"][inside[0]]) if inside.size else None
         best = least_time(
             P[j], Q[j], TH[j], s_max=prm[0], omega_max=prm[1], rect=rect,
             park_distance=park_d, park_heading=park_th, guess=guess,
@@ -407,16 +458,20 @@ def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
                 "theta0": float(TH[j]),
                 "least_time": best,
                 "ours": t_ours,
+                "ours_approach": t_reach,
             }
         )
         if best is not None and t_ours is not None and best > 0:
             ratios.append(t_ours / best)
+            if t_reach is not None:
+                approach.append(t_reach / best)
     return {
         "poses": len(rows),
         "intervals": INTERVALS,
         "solved": sum(r["least_time"] is not None for r in rows),
         "median_ratio": float(np.median(ratios)) if ratios else None,
         "worst_ratio": float(np.max(ratios)) if ratios else None,
+        "median_approach_ratio": float(np.median(approach)) if approach else None,
         "rows": rows,
     }
 
@@ -457,7 +512,8 @@ def write_maps_csv(study: EndpointStudy, path) -> None:
         [
             "controller", "p0", "q0", "theta0", "outcome", "park_time", "path_length", "peak_s",
             "peak_omega", "reversals", "fov_margin", "look_horizon", "camera_outcome",
-            "camera_park_time", "camera_reversals",
+            "camera_park_time", "camera_path_length", "camera_peak_s", "camera_peak_omega",
+            "camera_reversals", "camera_fov_margin",
         ]
     )  # fmt: skip
     for k in range(res.p0.size):
@@ -477,7 +533,11 @@ def write_maps_csv(study: EndpointStudy, path) -> None:
                 f"{res.horizon[k]:g}",
                 nres.outcome[k],
                 f"{nres.park_time[k]:.4g}",
+                f"{nres.path_length[k]:.4g}",
+                f"{nres.peak_s[k]:.4g}",
+                f"{nres.peak_omega[k]:.4g}",
                 int(nres.reversals[k]),
+                f"{nres.fov_margin[k]:.4g}",
             ]
         )
     from ..files import atomic_write
@@ -513,7 +573,8 @@ def verdicts(study: EndpointStudy) -> list[str]:
 
     if fg["holds"]:
         bound = (
-            f"lambda = {fg['lambda']:g} <= {fg['lambda_max']:.3g}, so E stays in the image by proof"
+            f"lambda = {fg['lambda']:g} <= {fg['lambda_max']:.3g}, so E stays in the image by "
+            "proof in the continuous loop"
         )
     else:
         bound = (
@@ -522,8 +583,10 @@ def verdicts(study: EndpointStudy) -> list[str]:
         )
     lines = [
         "- The paper's law cannot park: it never uses the position along the line and its speed "
-        "is constant. No continuous static feedback of the pose can (Brockett's condition fails, "
-        f"shown in sympy); {proved} of {len(study.proofs)} claims are confirmed.",
+        "is constant. No continuous static feedback of the pose can make the parked pose "
+        "asymptotically stable (Brockett's condition fails, shown in sympy); ours is a hybrid law "
+        "with memory that reaches the parked set in finite time. "
+        f"{proved} of {len(study.proofs)} claims are confirmed by sympy.",
         f"- Over {study.grid['poses']} starts with the end point in view, ours parks from "
         f"{pct(ours.success_fraction)} with {ours.fov_violations} field-of-view violations "
         f"(median {t(ours.median_time)}, worst {t(ours.worst_time)}, {ours.reversals} reversals; "
@@ -531,7 +594,12 @@ def verdicts(study: EndpointStudy) -> list[str]:
         f"{best.fov_violations} violations (median {t(best.median_time)}).",
         f"- With {study.noise['noise_px']:g} px of noise and {study.noise['latency_frames']} frame "
         f"of latency, ours parks from {pct(n_ours.success_fraction)} ({n_ours.fov_violations} "
-        f"violations); the best other, {n_best.name}, from {pct(n_best.success_fraction)}.",
+        "violations); "
+        + (
+            f"the best other, {n_best.name}, from {pct(n_best.success_fraction)}."
+            if n_best.success_fraction > 0
+            else f"none of the others parks ({pct(0.0)})."
+        ),
     ]
     if not study.validation["ok"]:
         lines.append(
