@@ -45,9 +45,15 @@ DEFAULTS: dict[str, Any] = {
     "metrics.settle_fraction": 0.02,
     # -- a sampled V counts as non-increasing up to this relative rise (integration noise)
     "metrics.monotone_rtol": 1e-9,
-    # -- the tight-tolerance reference every fast path is checked against (CVODES)
+    # -- CVODES at tight tolerance (numeric.simulation.reference_image_trajectories)
     "reference.rtol": 1e-12,
     "reference.atol": 1e-14,
+    # -- the reference every fast path is checked against (numeric.reference): DOP853 and
+    #    RODAS4 at these tolerances, which must agree within reference.agreement
+    "reference.dop853_rtol": 1e-14,
+    "reference.rodas_rtol": 1e-13,
+    "reference.agreement": 1e-9,
+    "reference.max_steps": 5_000_000,
     # -- outcomes (numeric.outcome): read from the record's tail, in windows; a verdict holds
     #    once a record twice as long agrees, up to max_look horizons
     "outcome.tail_fraction": 0.5,

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from linetrack_analysis.numeric import batch, rodas, simulation
+from linetrack_analysis.numeric import batch, reference, rodas, simulation
 from linetrack_analysis.numeric.scenario import paper_scenario
 
 
@@ -80,10 +80,10 @@ def test_batch_matches_the_tight_reference_including_stiff_corner(loops):
     params, c0 = loops
     t = np.linspace(0, 20, 201)
     fast = batch.simulate_batch(params, c0, 20.0, t_out=t, rtol=1e-8, atol=1e-9)
-    ref, statuses = simulation.reference_image_trajectories(params, c0, t)
-    assert all(s == "ok" for s in statuses)
+    ref = reference.tight_reference(params, c0, t)
+    assert ref.ok
     assert np.all(fast.column("status") == 0)
-    err = np.abs(fast.trajectories - ref).max(axis=(1, 2))
+    err = ref.errors(fast.trajectories)
     assert err.max() < 1e-6, err
 
 

@@ -61,6 +61,7 @@ __all__ = [
     "STATUS",
     "BatchResult",
     "IntegrationSettings",
+    "closed_loop_functions",
     "image_points_of_coefficients",
     "simulate_batch",
 ]
@@ -150,14 +151,30 @@ def _sign(v):
 
 
 @cache
-def _kernel():
-    """Compile the batch kernel (once per process) from the sympy derivation."""
-    # Eq. (11) with Eq. (14) substituted but not simplified: cse then shares omega
-    # and its denominator between the two rates and the Jacobian (fewer divisions).
+def closed_loop_functions():
+    """The closed loop, Eqs. (11) + (14), and its Jacobian as numba functions (compiled once).
+
+    Eq. (11) with Eq. (14) substituted but not simplified: ``cse`` then shares
+    omega and its denominator between the two rates and the Jacobian (fewer
+    divisions).
+
+    Returns
+    -------
+    tuple
+        ``(rhs, jac)``: ``rhs(c1, c3, K1, K2, K3, f, h, s) -> (dc1, dc3)`` and
+        ``jac(...) -> (j00, j01, j10, j11)``.
+    """
     loop = kinematics.image_dynamics().subs(omega, lyapunov.control_law())
     jac = loop.jacobian(sp.Matrix([c1, c3]))
     rhs_fn = _compiled((loop[0], loop[1]))
     jac_fn = _compiled((jac[0, 0], jac[0, 1], jac[1, 0], jac[1, 1]))
+    return rhs_fn, jac_fn
+
+
+@cache
+def _kernel():
+    """Compile the batch kernel (once per process) from the sympy derivation."""
+    rhs_fn, jac_fn = closed_loop_functions()
     omega_fn = _compiled((lyapunov.control_law(),))
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
     points_fn = numba.njit(**JIT_OPTIONS)(

@@ -24,8 +24,9 @@ points that converge from every initial pose with no overshoot of ``y``
 
 Every sweep validates its batch simulator: a random sample of the grid plus
 its stiffest corner (largest :math:`K_2`, smallest :math:`K_1, K_3, s`) and its
-least damped corner are integrated again by CVODES at tight tolerance, and
-the largest difference in c1, c3 is reported.
+least damped corner are integrated again by the two-method reference of
+:mod:`.reference` (DOP853 and RODAS4 at tight tolerances, which must agree),
+and the largest difference in c1, c3 is reported.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ import numpy as np
 from ..defaults import get_default
 from ..limits import check_range
 from ..records import Record
-from . import batch, closed_loop, linearization, metrics, simulation
+from . import batch, closed_loop, linearization, metrics, reference
 from .outcome import Outcome
 from .scenario import Scenario
 from .status import BATCH_CODES, Status
@@ -509,7 +510,10 @@ class Validation(Record):
     worst_point : dict
         ``K1, K2, K3, s`` of the worst loop.
     reference_ok : bool
-        Every reference run succeeded.
+        Every reference run succeeded and its two integrations agree within
+        ``reference.agreement`` on every loop (:mod:`.reference`).
+    reference_agreement : float
+        The largest difference between the reference's two integrations.
     """
 
     sample: int
@@ -518,6 +522,7 @@ class Validation(Record):
     max_abs_error: float
     worst_point: dict[str, float]
     reference_ok: bool
+    reference_agreement: float
 
 
 @dataclass(frozen=True)
@@ -808,9 +813,8 @@ def _validate(
     fast = batch.simulate_batch(
         params, c0, scenario.horizon, t_out=t, rtol=grid.rtol, atol=grid.atol
     )
-    rtol, atol = get_default("reference.rtol"), get_default("reference.atol")
-    ref, statuses = simulation.reference_image_trajectories(params, c0, t, rtol=rtol, atol=atol)
-    err = np.abs(fast.trajectories - ref).max(axis=(1, 2))
+    ref = reference.tight_reference(params, c0, t)
+    err = ref.errors(fast.trajectories)
     worst = int(np.nanargmax(err))
     return Validation(
         sample=len(sample),
@@ -818,10 +822,11 @@ def _validate(
             "stiffest corner (K1 min, K2 max, K3 min, s min)",
             "least damped corner (K1 min, K2 min, K3 max, s max)",
         ),
-        reference=f"CVODES, rtol {rtol:g}, atol {atol:g}",
+        reference=ref.methods,
         max_abs_error=float(np.nanmax(err)),
         worst_point=dict(zip(AXES, map(float, sample[worst]), strict=True)),
-        reference_ok=all(s == "ok" for s in statuses),
+        reference_ok=ref.ok,
+        reference_agreement=ref.max_disagreement,
     )
 
 
