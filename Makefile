@@ -38,11 +38,14 @@ report: setup setup-debian
 lab: setup
 	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $$([ "$$(id -u)" = 0 ] && echo --allow-root)
 
-bench: setup
-	@for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+BENCHPY   := .venv-bench/bin/python
+
+bench:
+	@$(SETUP) bench
+	@for b in benchmarks/*.py; do echo "== $$b"; MPLCONFIGDIR=$(abspath .venv-bench)/matplotlib $(BENCHPY) $$b || exit 1; done
 
 lock:
 	@$(SETUP) lock
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .venv-bench .pytest_cache .ruff_cache .hypothesis

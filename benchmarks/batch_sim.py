@@ -7,7 +7,10 @@ default sweep grid's box plus its stiffest and least damped corners, are integra
 - by a loop of ``scipy.integrate.solve_ivp`` (LSODA, which switches to BDF on stiff
   loops), at the same rtol/atol and output times, right-hand side lambdified from the
   same sympy closed loop;
-- by CVODES at rtol 1e-12, atol 1e-14: the reference for the error.
+- by the two-method reference of ``numeric.reference`` (DOP853 at rtol 1e-14 and RODAS4 at
+  1e-13, which must agree within 1e-9 on every loop): the reference for the error.
+
+This compares against a Python loop; ``peers.py`` compares against the compiled peers.
 
 Then a 10^5-loop batch (metrics only) gives closed loops per second.
 The last two lines are ``speedup_vs_solve_ivp: X`` and ``max_abs_error: Y``.
@@ -22,7 +25,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from linetrack_analysis.numeric import batch, simulation, sweep
+from linetrack_analysis.numeric import batch, reference, simulation, sweep
 from linetrack_analysis.numeric.scenario import paper_scenario
 from linetrack_analysis.symbolic import lyapunov
 from linetrack_analysis.symbolic.symbols import K1, K2, K3, c1, c3, f, h, s
@@ -80,12 +83,14 @@ def main() -> None:
     print(f"solve_ivp_LSODA_seconds ({n} loops, same tolerances): {t_ivp:.3f}")
 
     t0 = time.perf_counter()
-    ref, statuses = simulation.reference_image_trajectories(params, c0, t)
+    ref = reference.tight_reference(params, c0, t)
+    worst = dict(zip(("K1", "K2", "K3", "f", "h", "s"), params[ref.worst].tolist(), strict=True))
     print(
-        f"reference_seconds (CVODES rtol 1e-12): {time.perf_counter() - t0:.3f}; all ok: {all(x == 'ok' for x in statuses)}"
+        f"reference_seconds ({ref.methods}): {time.perf_counter() - t0:.3f}; "
+        f"largest disagreement {ref.max_disagreement:.1e} at {worst}; ok: {ref.ok}"
     )
-    err = np.abs(fast.trajectories - ref).max(axis=(1, 2))
-    err_ivp = np.abs(ivp - ref).max(axis=(1, 2))
+    err = ref.errors(fast.trajectories)
+    err_ivp = ref.errors(ivp)
     print(f"solve_ivp_max_abs_error (for comparison): {err_ivp.max():.2e}")
     print(
         f"batch_error_p50/p99/max: {np.median(err):.1e} / {np.quantile(err, 0.99):.1e} / {err.max():.1e}"

@@ -13,10 +13,12 @@ Subcommands
     Simulate the closed loop in the image and on the floor; write
     ``trajectory.csv``, ``summary.json`` and the figures into ``DIR``
     (default ``reports/simulation``) and print the summary.
-``linetrack sweep [--scenario FILE] [--grid FILE] [--out DIR] [--json]``
+``linetrack sweep [--scenario FILE] [--grid FILE] [--out DIR] [--json] [--scheduler ADDRESS] [--resume]``
     Sweep (K1, K2, K3, s), linear and nonlinear; write ``sweep.csv``,
     ``sweep_summary.json`` and the plots into ``DIR`` (default
-    ``reports/sweep``). Ctrl-C leaves no half-written file.
+    ``reports/sweep``). Ctrl-C leaves no half-written file; finished chunks
+    wait in ``DIR/sweep-chunks`` for ``--resume``. ``--scheduler`` runs the
+    chunks on Dask (``local:N`` or a scheduler's address).
 ``linetrack robustness [--scenario FILE] [--config FILE] [--out DIR] [--json]``
     Test the paper's robustness claim effect by effect; write
     ``robustness.json`` and the figures into ``DIR`` (default
@@ -35,8 +37,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import os
+import shutil
 import sys
 import warnings
 from collections.abc import Sequence
@@ -250,6 +254,17 @@ def _print_summary(summary) -> None:
         )
 
 
+#: The folder of ``--out`` where ``linetrack sweep`` saves finished chunks until it is done.
+SWEEP_CHUNKS = "sweep-chunks"
+
+
+def _scheduler_error() -> type[Exception]:
+    """The error of an unreachable ``--scheduler`` (no equation)."""
+    from .numeric.chunks import SchedulerError
+
+    return SchedulerError
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -261,16 +276,40 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sweep.check_grid(grid, scenario)
     except sweep.GridError as exc:
         raise InputError(f"grid: {exc}") from None
+    if args.scheduler is not None:
+        from .numeric import chunks
+
+        try:
+            chunks.parse_scheduler(args.scheduler)
+        except chunks.SchedulerError as exc:
+            raise InputError(str(exc)) from None
     out = _out_dir(args.out)
     est = sweep.estimate(grid)
     print(
         f"sweep: {grid.n_points} grid points x {max(1, len(grid.poses))} initial poses = "
-        f"{est.loops} closed loops; about {est.memory_mb:.0f} MB",
+        f"{est.loops} closed loops; about {est.memory_mb:.0f} MB"
+        + (f"; on Dask ({args.scheduler})" if args.scheduler else ""),
         file=sys.stderr,
     )
-    with tqdm(total=est.loops, unit="loop", file=sys.stderr, disable=None) as bar:
-        result = sweep.run_sweep(grid, scenario, progress=bar.update)
+    folder = out / SWEEP_CHUNKS
+    run = functools.partial(
+        sweep.run_sweep,
+        grid,
+        scenario,
+        scheduler=args.scheduler,
+        chunk_folder=folder,
+        resume=args.resume,
+    )
+    try:
+        if args.scheduler:  # Dask's progress bar shows the chunks
+            result = run()
+        else:
+            with tqdm(total=est.loops, unit="loop", file=sys.stderr, disable=None) as bar:
+                result = run(progress=bar.update)
+    except _scheduler_error() as exc:
+        raise InputError(str(exc)) from None
     paths = _write_sweep(result, out)
+    shutil.rmtree(folder, ignore_errors=True)  # the outputs are complete: no resume needed
     summary = result.summary()
     if args.json:
         print(_dumps(summary))
@@ -327,6 +366,7 @@ def _print_sweep(summary) -> None:
     v = summary.validation
     print(
         f"batch simulator vs {v.reference} on {v.sample} loops: max |error| = {v.max_abs_error:.2e}"
+        f" (the reference's two integrations differ by at most {v.reference_agreement:.1e})"
     )
     tm = summary.timing
     print(
@@ -783,13 +823,26 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep",
         "sweep the gains and speed",
         "Sweep (K1, K2, K3, s) over a grid, linear and nonlinear (batch RODAS4, checked "
-        "against CVODES); write sweep.csv, sweep_summary.json and the plots.",
+        "against a DOP853 + RODAS4 reference); write sweep.csv, sweep_summary.json and the "
+        "plots. --scheduler runs the chunks on Dask.",
         "linetrack sweep --grid my_grid.toml --out runs/sweep",
         _cmd_sweep,
         "reports/sweep",
         "print the summary as JSON",
     )
     sw.add_argument("--grid", metavar="FILE", help="grid TOML (default: the packaged grid)")
+    sw.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the chunks on Dask: a scheduler's address (tcp://host:8786) or local:N for "
+        "N worker processes here; the CSV is the same as without",
+    )
+    sw.add_argument(
+        "--resume",
+        action="store_true",
+        help=f"use the chunks an interrupted run left in DIR/{SWEEP_CHUNKS} (same inputs only) "
+        "and do only the rest",
+    )
     rob = command(
         "robustness",
         "test the robustness claim",

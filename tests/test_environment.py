@@ -46,6 +46,28 @@ def test_lock_pins_every_dependency_exactly():
     } <= names
 
 
+def _pins(path: Path) -> dict[str, str]:
+    out = {}
+    for ln in path.read_text().splitlines():
+        ln = ln.strip()
+        if ln and not ln.startswith("#") and "==" in ln:
+            name, rest = ln.split("==", 1)
+            out.setdefault(name.strip().lower(), []).append(rest.strip())
+    return out
+
+
+def test_the_bench_venv_holds_the_peers_with_the_same_shared_pins():
+    env = load_environment()
+    assert env.bench is not None and env.bench.venv != env.venv
+    assert {"gfortran", "g++"} <= set(env.bench.debian)
+    bench, main_ = _pins(env.bench.lock), _pins(env.lock)
+    assert {"numbalsoda", "jax", "diffrax"} <= set(bench)
+    assert not {"numbalsoda", "jax", "diffrax"} & set(main_)  # not runtime dependencies
+    shared = set(bench) & set(main_)
+    assert {"numpy", "numba", "scipy", "casadi"} <= shared
+    assert all(bench[name] == main_[name] for name in shared)
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
@@ -58,6 +80,11 @@ def test_lock_pins_every_dependency_exactly():
         (
             lambda t: t.replace('packages = ["texlive-xetex"', 'packages = [1, "texlive-xetex"'),
             "debian.packages",
+        ),
+        (lambda t: t.replace('venv = ".venv-bench"', 'venvv = ".venv-bench"'), "bench.venvv"),
+        (
+            lambda t: t.replace('debian = ["gfortran", "g++"]', 'debian = "gfortran"'),
+            "bench.debian",
         ),
     ],
 )

@@ -128,3 +128,49 @@ def test_every_optional_scenario_key_is_documented():
     for table, keys in OPTIONAL_SCHEMA.items():
         for key in keys:
             assert f"`{table}.{key}`" in reference, f"{table}.{key}"
+
+
+def test_the_speed_section_follows_the_reference_and_its_own_arithmetic():
+    """The reference's figures are recomputed; the measured ones are checked for consistency."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from batch_sim import _loops
+
+    from linetrack_analysis.numeric import reference, simulation, sweep
+
+    text = _section("Speed, the peers, and sweeps past one machine")
+    params, c0 = _loops(2000, 1)
+    t = np.linspace(0.0, 20.0, 401)
+    ref = reference.tight_reference(params, c0, t)
+    assert ref.ok
+    assert f"agree within {ref.max_disagreement:.1e}" in text
+    k1, k2, k3, _, _, sp = params[ref.worst]
+    assert f"`K1 = {k1:g}, K2 = {k2:g}, K3 = {k3:g}, s = {sp:g}`" in text
+    grid = sweep.default_grid()
+    assert (k1, k2, k3, sp) == (
+        grid.axes["K1"][0],
+        grid.axes["K2"][0],
+        grid.axes["K3"][-1],
+        grid.axes["s"][-1],
+    )  # the least damped corner
+    cv, _ = simulation.reference_image_trajectories(params[ref.worst : ref.worst + 1], c0[:1], t)
+    assert "more than 1e-6 on that loop" in text
+    assert np.abs(cv[0] - ref.trajectories[ref.worst]).max() > 1e-6
+
+    rows = re.findall(r"^\| (.+?) \| (\S+) \| (\S+) \| ([\d.]+) s \| ([\d.]+) \|$", text, re.M)
+    assert len(rows) == 6
+    ours = float(rows[0][3])
+    for _, _, err, wall, ratio in rows:
+        assert float(err) <= 1e-6
+        assert abs(float(wall) / ours - float(ratio)) <= 0.01 * float(ratio) + 0.005
+    m = re.search(
+        r"([\d.]+) times\s+faster than ours.*?\(([\d,]+) against ([\d,]+) loops/s\)", text, re.S
+    )
+    assert m and abs(int(m[2].replace(",", "")) / int(m[3].replace(",", "")) - float(m[1])) < 0.01
+
+    rate = int(re.search(r"measured ([\d,]+) loops/s per core", text)[1].replace(",", ""))
+    assert f"1e8 / (32 x 2 x {rate:,}) = {1e8 / (32 * 2 * rate):.0f} s" in text
+    assert f"and {1e8 / (32 * 32 * rate):.0f} s on 32 nodes of\n  32 cores" in text
+    gib = sweep._memory_mb(10**8, int(grid.chunk)) / 1024
+    assert f"need about {gib:.0f} GiB of results" in text

@@ -5,7 +5,8 @@ that it runs with the system interpreter before anything is installed::
 
     python3 tools/environment.py python     # venv + pinned install + kernel
     python3 tools/environment.py debian     # Debian packages for the PDFs
-    python3 tools/environment.py lock       # regenerate requirements.lock
+    python3 tools/environment.py bench      # the benchmarks' venv: peers and their compilers
+    python3 tools/environment.py lock       # regenerate requirements.lock (and the bench lock)
     python3 tools/environment.py show       # print the parsed declaration
 
 ``make test`` and ``make report`` call it; a second call is a no-op (a stamp
@@ -42,11 +43,48 @@ _SCHEMA: dict[str, dict[str, tuple[type, bool]]] = {
     },
     "jupyter": {"kernel": (str, True), "display_name": (str, True)},
     "debian": {"packages": (list, True)},
+    # optional: the benchmarks' own venv (the peers are not runtime dependencies)
+    "bench": {
+        "venv": (str, True),
+        "extras": (list, True),
+        "lock": (str, True),
+        "debian": (list, True),
+    },
 }
+#: Tables that may be left out.
+_OPTIONAL_TABLES = {"bench"}
 
 
 class EnvironmentError_(ValueError):
     """A malformed ``environment.toml`` (the message names the key and value)."""
+
+
+@dataclass(frozen=True)
+class Bench:
+    """The ``[bench]`` table: a separate venv for ``make bench`` with the peers installed.
+
+    Attributes
+    ----------
+    venv : pathlib.Path
+        Absolute path of the benchmarks' venv.
+    extras : tuple of str
+        Extras installed there (the runtime ones and the peers').
+    lock : pathlib.Path
+        Its pins, compiled from ``pyproject.toml`` with the main lock as constraints (so every
+        package the two share has the same pin).
+    debian : tuple of str
+        Debian packages the peers need to build (numbalsoda: Fortran and C++ compilers).
+    """
+
+    venv: Path
+    extras: tuple[str, ...]
+    lock: Path
+    debian: tuple[str, ...]
+
+    @property
+    def python(self) -> Path:
+        """The benchmarks' interpreter."""
+        return self.venv / "bin" / "python"
 
 
 @dataclass(frozen=True)
@@ -69,6 +107,8 @@ class Environment:
         The kernel's display name.
     debian_packages : tuple of str
         Debian packages the PDF reports need.
+    bench : Bench or None
+        The benchmarks' own venv, if declared.
     """
 
     python_version: str
@@ -78,6 +118,7 @@ class Environment:
     kernel: str
     display_name: str
     debian_packages: tuple[str, ...]
+    bench: Bench | None = None
 
     @property
     def python(self) -> Path:
@@ -116,6 +157,8 @@ def load_environment(path: Path | None = None) -> Environment:
             raise EnvironmentError_(f"{path.name}: unknown table [{table}]")
     for table, keys in _SCHEMA.items():
         section = data.get(table)
+        if section is None and table in _OPTIONAL_TABLES:
+            continue
         if not isinstance(section, dict):
             raise EnvironmentError_(f"{path.name}: missing table [{table}]")
         for key in section:
@@ -141,7 +184,17 @@ def load_environment(path: Path | None = None) -> Environment:
         raise EnvironmentError_(
             f"{path.name}: key 'python.version' must be 'major.minor', got {version!r}"
         )
+    bench = None
+    if "bench" in data:
+        b = data["bench"]
+        bench = Bench(
+            venv=(ROOT / b["venv"]).resolve(),
+            extras=tuple(b["extras"]),
+            lock=(ROOT / b["lock"]).resolve(),
+            debian=tuple(b["debian"]),
+        )
     return Environment(
+        bench=bench,
         python_version=version,
         venv=(ROOT / data["python"]["venv"]).resolve(),
         extras=tuple(data["python"]["extras"]),
@@ -178,9 +231,9 @@ def _find_interpreter(version: str) -> str:
     )
 
 
-def _inputs_hash(env: Environment) -> str:
+def _inputs_hash(env: Environment, lock: Path | None = None) -> str:
     digest = hashlib.sha256()
-    for p in (ROOT / "environment.toml", ROOT / "pyproject.toml", env.lock):
+    for p in (ROOT / "environment.toml", ROOT / "pyproject.toml", lock or env.lock):
         digest.update(p.read_bytes())
     return digest.hexdigest()
 
@@ -192,24 +245,27 @@ def _pinned(env: Environment, name: str) -> str:
     raise EnvironmentError_(f"{env.lock.name}: no pin for '{name}' (run `make lock`)")
 
 
+def _install(env: Environment, venv: Path, lock: Path, extras: tuple[str, ...], key: str) -> None:
+    """A venv at ``venv`` holding exactly the pins of ``lock`` and the package, editable."""
+    python = venv / "bin" / "python"
+    if not lock.exists():
+        raise EnvironmentError_(f"key '{key}': file {lock} does not exist (run `make lock`)")
+    if not python.exists():
+        _run([_find_interpreter(env.python_version), "-m", "venv", str(venv)])
+    # uv is pinned in the lock like everything else; it installs the rest.
+    _run([str(python), "-m", "pip", "install", "--quiet", _pinned(env, "uv")])
+    uv = str(venv / "bin" / "uv")
+    _run([uv, "pip", "sync", "--python", str(python), str(lock)])
+    _run([uv, "pip", "install", "--python", str(python), "--no-deps", "-e", f"{ROOT}[{','.join(extras)}]"])
+
+
 def setup_python(env: Environment) -> None:
     """Create the virtual environment, install the pins and register the kernel."""
     stamp = env.venv / STAMP_NAME
     wanted = _inputs_hash(env)
     if env.python.exists() and stamp.exists() and stamp.read_text().strip() == wanted:
         return
-    if not env.lock.exists():
-        raise EnvironmentError_(f"key 'python.lock': file {env.lock} does not exist")
-    if not env.python.exists():
-        _run([_find_interpreter(env.python_version), "-m", "venv", str(env.venv)])
-    # uv is pinned in the lock like everything else; it installs the rest.
-    _run([str(env.python), "-m", "pip", "install", "--quiet", _pinned(env, "uv")])
-    uv = str(env.venv / "bin" / "uv")
-    _run([uv, "pip", "sync", "--python", str(env.python), str(env.lock)])
-    extras = ",".join(env.extras)
-    _run(
-        [uv, "pip", "install", "--python", str(env.python), "--no-deps", "-e", f"{ROOT}[{extras}]"]
-    )
+    _install(env, env.venv, env.lock, env.extras, "python.lock")
     _run(
         [
             str(env.python),
@@ -226,12 +282,27 @@ def setup_python(env: Environment) -> None:
     stamp.write_text(wanted + "\n")
 
 
-def missing_debian_packages(env: Environment) -> list[str]:
-    """The declared Debian packages that are not installed."""
+def setup_bench(env: Environment) -> None:
+    """The benchmarks' venv: its Debian compilers, then its pins and the package (``make bench``)."""
+    if env.bench is None:
+        raise EnvironmentError_("environment.toml: no [bench] table, so no benchmark venv")
+    b = env.bench
+    setup_debian(env, b.debian, "bench.debian")
+    stamp = b.venv / STAMP_NAME
+    wanted = _inputs_hash(env, b.lock)
+    if b.python.exists() and stamp.exists() and stamp.read_text().strip() == wanted:
+        return
+    _install(env, b.venv, b.lock, b.extras, "bench.lock")
+    stamp.write_text(wanted + "\n")
+
+
+def missing_debian_packages(env: Environment, packages: tuple[str, ...] | None = None) -> list[str]:
+    """The declared Debian packages (or ``packages``) that are not installed."""
+    wanted = env.debian_packages if packages is None else packages
     if shutil.which("dpkg-query") is None:
-        return list(env.debian_packages)
+        return list(wanted)
     missing = []
-    for pkg in env.debian_packages:
+    for pkg in wanted:
         out = subprocess.run(
             ["dpkg-query", "-W", "-f=${Status}", pkg], capture_output=True, text=True, check=False
         )
@@ -240,15 +311,17 @@ def missing_debian_packages(env: Environment) -> list[str]:
     return missing
 
 
-def setup_debian(env: Environment) -> None:
+def setup_debian(
+    env: Environment, packages: tuple[str, ...] | None = None, key: str = "debian.packages"
+) -> None:
     """Install the missing Debian packages (as root), or say the exact command."""
-    missing = missing_debian_packages(env)
+    missing = missing_debian_packages(env, packages)
     if not missing:
         return
     command = ["apt-get", "install", "-y", "--no-install-recommends", *missing]
     if os.geteuid() != 0:
         raise EnvironmentError_(
-            "key 'debian.packages': missing " + " ".join(missing) + "; as root run: "
+            f"key '{key}': missing " + " ".join(missing) + "; as root run: "
             "apt-get update && " + " ".join(command)
         )
     noninteractive = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
@@ -275,6 +348,25 @@ def lock(env: Environment) -> None:
             str(env.lock),
         ]
     )
+    if env.bench is not None:
+        extras = [arg for extra in env.bench.extras for arg in ("--extra", extra)]
+        _run(
+            [
+                str(env.venv / "bin" / "uv"),
+                "pip",
+                "compile",
+                str(ROOT / "pyproject.toml"),
+                *extras,
+                "--constraint",
+                str(env.lock),
+                "--python-version",
+                env.python_version,
+                "--universal",
+                "--no-header",
+                "-o",
+                str(env.bench.lock),
+            ]
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -283,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
     Parameters
     ----------
     argv : list of str, optional
-        One action: ``python``, ``debian``, ``lock`` or ``show``.
+        One action: ``python``, ``debian``, ``bench``, ``lock`` or ``show``.
 
     Returns
     -------
@@ -292,9 +384,9 @@ def main(argv: list[str] | None = None) -> int:
         declaration or usage.
     """
     args = sys.argv[1:] if argv is None else argv
-    actions = {"python": setup_python, "debian": setup_debian, "lock": lock}
+    actions = {"python": setup_python, "debian": setup_debian, "bench": setup_bench, "lock": lock}
     if len(args) != 1 or args[0] not in (*actions, "show"):
-        print("usage: environment.py {python|debian|lock|show}", file=sys.stderr)
+        print("usage: environment.py {python|debian|bench|lock|show}", file=sys.stderr)
         return 2
     try:
         env = load_environment()

@@ -46,7 +46,7 @@ import numpy as np
 from ..defaults import get_default
 from ..limits import check_range
 from ..records import Record
-from . import batch, closed_loop, linearization, metrics, reference
+from . import batch, chunks, closed_loop, linearization, metrics, reference
 from .outcome import Outcome
 from .scenario import Scenario
 from .status import BATCH_CODES, Status
@@ -67,6 +67,7 @@ __all__ = [
     "Validation",
     "check_grid",
     "check_linear_against_control",
+    "chunk_metrics",
     "default_grid",
     "distinct_loops",
     "estimate",
@@ -859,11 +860,70 @@ def check_grid(grid: Grid, scenario: Scenario) -> None:
         raise GridError(f"[K1], [K2], [K3], [s] with the scenario's f, h and horizon: {why}")
 
 
+def chunk_metrics(
+    params: np.ndarray,
+    c0: np.ndarray,
+    scenario: Scenario,
+    rtol: float,
+    atol: float,
+    t_lin: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """The linear and nonlinear metrics of one chunk of closed loops, Eqs. (11) + (14).
+
+    The unit of work of :func:`run_sweep`, wherever it runs (this process or a Dask
+    worker, :mod:`.chunks`): the loops are integrated independently, so the result does
+    not depend on where, or with which other loops, a chunk ran.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(n, 6)``: ``K1, K2, K3, f, h, s``.
+    c0 : numpy.ndarray
+        ``(n, 2)``: initial ``(c1, c3)``.
+    scenario : Scenario
+        The horizon, the settling band, the image rectangle.
+    rtol, atol : float
+        The batch simulator's tolerances.
+    t_lin : numpy.ndarray
+        Sample times of the linear free response.
+
+    Returns
+    -------
+    dict of numpy.ndarray
+        One array per metric, and ``_linear_seconds``, ``_nonlinear_seconds``.
+    """
+    t0 = time.perf_counter()
+    lin = _linear_metrics(params, c0, t_lin, scenario.settle_fraction)
+    t_lin_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = batch.simulate_batch(
+        params,
+        c0,
+        scenario.horizon,
+        rtol=rtol,
+        atol=atol,
+        settle_fraction=scenario.settle_fraction,
+        view=_view(scenario),
+        threads=chunks.local_threads(),
+    )
+    t_nl_s = time.perf_counter() - t0
+    nl = _nonlinear_metrics(res, c0, scenario)
+    return {
+        **lin,
+        **nl,
+        "_linear_seconds": np.array(t_lin_s),
+        "_nonlinear_seconds": np.array(t_nl_s),
+    }
+
+
 def run_sweep(
     grid: Grid,
     scenario: Scenario,
     *,
     progress: Callable[[int], None] | None = None,
+    scheduler: str | None = None,
+    chunk_folder: Path | None = None,
+    resume: bool = False,
 ) -> SweepResult:
     """Sweep the gains and speed of the closed loop, Eqs. (11) + (14), linear and nonlinear.
 
@@ -875,7 +935,15 @@ def run_sweep(
         ``f``, ``h``, the horizon, the settling band and (unless the grid
         gives poses) the initial pose.
     progress : callable, optional
-        Called with the number of loops finished after each chunk.
+        Called with the number of loops finished after each chunk (in this process).
+    scheduler : str, optional
+        Run the chunks on Dask: ``local:N`` worker processes here, or a scheduler's
+        address (:mod:`.chunks`); the result is the same as in this process.
+    chunk_folder : pathlib.Path, optional
+        Save each finished chunk there as it arrives.
+    resume : bool
+        Use the chunks ``chunk_folder`` holds from an interrupted run with the same inputs
+        and do only the rest.
 
     Returns
     -------
@@ -912,29 +980,33 @@ def run_sweep(
     first, loop = distinct_loops(params, ic)
     u_params, u_c0 = params[first], c0[first]
     n_u = first.size
-    cols: dict[str, list[np.ndarray]] = {}
-    t_lin_s = t_nl_s = 0.0
-    for lo in range(0, n_u, grid.chunk):
-        sl = slice(lo, min(n_u, lo + grid.chunk))
-        t0 = time.perf_counter()
-        lin = _linear_metrics(u_params[sl], u_c0[sl], t_lin, scenario.settle_fraction)
-        t_lin_s += time.perf_counter() - t0
-        t0 = time.perf_counter()
-        res = batch.simulate_batch(
-            u_params[sl],
-            u_c0[sl],
-            scenario.horizon,
-            rtol=grid.rtol,
-            atol=grid.atol,
-            settle_fraction=scenario.settle_fraction,
-            view=_view(scenario),
+    bounds = [(lo, min(n_u, lo + grid.chunk)) for lo in range(0, n_u, grid.chunk)]
+    arguments = [
+        (u_params[lo:hi], u_c0[lo:hi], scenario, grid.rtol, grid.atol, t_lin) for lo, hi in bounds
+    ]
+    store = None
+    if chunk_folder is not None:
+        from importlib.metadata import version
+
+        key = chunks.task_key(
+            (version("linetrack-analysis"), grid, scenario, bounds, u_params, u_c0, t_lin)
         )
-        t_nl_s += time.perf_counter() - t0
-        nl = _nonlinear_metrics(res, u_c0[sl], scenario)
-        for key, val in {**lin, **nl}.items():
-            cols.setdefault(key, []).append(val)
+        store = chunks.ChunkStore(chunk_folder, key)
+
+    def finished(i: int) -> None:
+        lo, hi = bounds[i]
         if progress:
-            progress(int(np.sum((loop >= sl.start) & (loop < sl.stop))))
+            progress(int(np.sum((loop >= lo) & (loop < hi))))
+
+    results = chunks.run_chunks(
+        chunk_metrics, arguments, store=store, resume=resume, scheduler=scheduler, progress=finished
+    )
+    t_lin_s = float(sum(r.pop("_linear_seconds") for r in results))
+    t_nl_s = float(sum(r.pop("_nonlinear_seconds") for r in results))
+    cols: dict[str, list[np.ndarray]] = {}
+    for r in results:
+        for key_, val in r.items():
+            cols.setdefault(key_, []).append(val)
     rows = {key: np.concatenate(vals)[loop] for key, vals in cols.items()}
     rows.update({"K1": pts[:, 0], "K2": pts[:, 1], "K3": pts[:, 2], "s": pts[:, 3], "ic": ic})
     rows.update({"K2_over_K1": pts[:, 1] / pts[:, 0], "K3_over_K1": pts[:, 2] / pts[:, 0]})

@@ -1,0 +1,345 @@
+r"""Running a sweep's chunks: in this process or on a Dask cluster, saved as they finish, resumable.
+
+A gain sweep of Eqs. (11) + (14) is a list of independent chunks of closed loops
+(:func:`.sweep.run_sweep`). This module runs such a list of tasks
+
+* in this process, one after another, or
+* on a Dask cluster (``distributed``): ``scheduler`` is the address of a running
+  scheduler (``tcp://host:8786``) or ``local:N`` for a :class:`distributed.LocalCluster` of
+  ``N`` worker processes on this machine; Dask's own progress bar shows the chunks.
+
+Either way, with a :class:`ChunkStore` every finished chunk is written to disk as it arrives
+(atomically, one ``.npz`` per chunk, tagged with a key of everything that determines its
+result), so an interrupted sweep started again with the same inputs does only the chunks that
+are missing. The result of a chunk does not depend on where it ran: the loops are integrated
+independently, so the gathered result is the same, bit for bit, as the one in-process run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import pickle
+import re
+import shutil
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "ChunkStore",
+    "SchedulerError",
+    "connect",
+    "local_threads",
+    "parse_scheduler",
+    "run_chunks",
+    "task_key",
+]
+
+_LOCAL = re.compile(r"local:(\d+)")
+_ADDRESS = re.compile(r"(tcp|tls|inproc|ucx|ws|wss)://\S+|[A-Za-z0-9_.\-\[\]:]+:\d+")
+_KEY_FILE = "key.json"
+
+
+class SchedulerError(ValueError):
+    """A ``--scheduler`` value that is neither ``local:N`` nor a scheduler address, or unreachable."""
+
+
+def parse_scheduler(value: str) -> tuple[str, int | str]:
+    """Read a ``--scheduler`` value (no equation: where the chunks of Eqs. 11 + 14 run).
+
+    Parameters
+    ----------
+    value : str
+        ``local:N`` (``N >= 1`` worker processes here) or a scheduler address such as
+        ``tcp://10.0.0.1:8786`` or ``10.0.0.1:8786``.
+
+    Returns
+    -------
+    tuple
+        ``("local", N)`` or ``("address", value)``.
+
+    Raises
+    ------
+    SchedulerError
+        Naming the value.
+
+    Examples
+    --------
+    >>> parse_scheduler("local:2"), parse_scheduler("tcp://10.0.0.1:8786")
+    (('local', 2), ('address', 'tcp://10.0.0.1:8786'))
+    """
+    m = _LOCAL.fullmatch(value)
+    if m:
+        n = int(m.group(1))
+        if n < 1:
+            raise SchedulerError(f"--scheduler = {value!r}: local:N needs N >= 1")
+        return "local", n
+    if value.startswith("local"):
+        raise SchedulerError(f"--scheduler = {value!r}: write local:N with N >= 1 worker processes")
+    if _ADDRESS.fullmatch(value):
+        return "address", value
+    raise SchedulerError(
+        f"--scheduler = {value!r}: expected local:N or a scheduler address (tcp://host:port)"
+    )
+
+
+def connect(value: str):
+    """A Dask client for a ``--scheduler`` value (no equation).
+
+    Parameters
+    ----------
+    value : str
+        See :func:`parse_scheduler`.
+
+    Returns
+    -------
+    distributed.Client
+        For ``local:N``, on a new :class:`distributed.LocalCluster` of ``N`` single-threaded
+        worker processes (closed with the client).
+
+    Raises
+    ------
+    SchedulerError
+        For a bad value or a scheduler that cannot be reached.
+    """
+    kind, what = parse_scheduler(value)
+    from distributed import Client, LocalCluster
+
+    if kind == "local":
+        cluster = LocalCluster(
+            n_workers=int(what), threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        client = Client(cluster)
+        client._linetrack_cluster = cluster  # closed with the client
+        return client
+    try:
+        return Client(str(what), timeout="10s")
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerError(f"--scheduler = {value!r}: cannot reach it ({exc})") from None
+
+
+def local_threads() -> int | None:
+    """Threads a chunk may use on its Dask worker: the machine's cores over the worker's slots (no equation).
+
+    Returns
+    -------
+    int or None
+        ``None`` outside a Dask worker (use all of numba's threads).
+    """
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return None
+    return max(1, (os.cpu_count() or 1) // max(1, int(worker.state.nthreads)))
+
+
+def task_key(inputs: tuple[Any, ...]) -> str:
+    """A key of everything that determines a chunk's result (no equation).
+
+    Parameters
+    ----------
+    inputs : tuple
+        Picklable inputs (the grid, the scenario, the chunking, the package version).
+
+    Returns
+    -------
+    str
+        A SHA-256 hex digest.
+    """
+    return hashlib.sha256(pickle.dumps(inputs, protocol=5)).hexdigest()
+
+
+class ChunkStore:
+    """Finished chunks on disk: ``folder/chunk-00000.npz`` ... and ``key.json`` (no equation).
+
+    Its methods hold no equation either: they store what :func:`.sweep.chunk_metrics` computed.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        Where the chunks go.
+    key : str
+        :func:`task_key` of the sweep; chunks saved under another key are not used.
+    """
+
+    def __init__(self, folder: Path, key: str):
+        self.folder = Path(folder)
+        self.key = key
+
+    def _path(self, i: int) -> Path:
+        return self.folder / f"chunk-{i:05d}.npz"
+
+    def finished(self, n: int) -> set[int]:
+        """The chunks among ``0 .. n-1`` saved under this key (no equation).
+
+        Parameters
+        ----------
+        n : int
+            How many chunks the sweep has.
+
+        Returns
+        -------
+        set of int
+            Their indices; empty if the folder holds another sweep's chunks.
+        """
+        try:
+            stored = json.loads((self.folder / _KEY_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return set()
+        if stored.get("key") != self.key or stored.get("chunks") != n:
+            return set()
+        return {i for i in range(n) if self._path(i).exists()}
+
+    def start(self, n: int, resume: bool) -> set[int]:
+        """Prepare the folder for ``n`` chunks (no equation).
+
+        Parameters
+        ----------
+        n : int
+            How many chunks the sweep has.
+        resume : bool
+            Keep the chunks saved under this key; otherwise start empty.
+
+        Returns
+        -------
+        set of int
+            The chunks already done (none unless ``resume``).
+        """
+        done = self.finished(n) if resume else set()
+        if not done and self.folder.exists():
+            shutil.rmtree(self.folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        text = json.dumps({"key": self.key, "chunks": n}, sort_keys=True) + "\n"
+        (self.folder / _KEY_FILE).write_text(text, encoding="utf-8")
+        return done
+
+    def save(self, i: int, result: dict[str, np.ndarray]) -> None:
+        """Write chunk ``i`` atomically (a temporary file, then a rename) (no equation).
+
+        Parameters
+        ----------
+        i : int
+            The chunk's index.
+        result : dict of numpy.ndarray
+            Its arrays (numbers or strings; no objects).
+        """
+        tmp = self.folder / f".chunk-{i:05d}.tmp.npz"
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **result)
+        os.replace(tmp, self._path(i))
+
+    def load(self, i: int) -> dict[str, np.ndarray]:
+        """Read chunk ``i`` (no equation).
+
+        Parameters
+        ----------
+        i : int
+            The chunk's index.
+
+        Returns
+        -------
+        dict of numpy.ndarray
+            The arrays :meth:`save` wrote.
+        """
+        with np.load(self._path(i), allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+
+    def remove(self) -> None:
+        """Delete the folder (after the sweep's outputs are written) (no equation)."""
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def run_chunks(
+    task: Callable[..., dict[str, np.ndarray]],
+    arguments: Sequence[tuple],
+    *,
+    store: ChunkStore | None = None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[dict[str, np.ndarray]]:
+    """Run ``task(*arguments[i])`` for every chunk ``i``; the results in chunk order (no equation).
+
+    Parameters
+    ----------
+    task : callable
+        A module-level function (Dask ships it by reference), returning a dict of arrays.
+    arguments : sequence of tuple
+        One tuple of arguments per chunk.
+    store : ChunkStore, optional
+        Save each result as it finishes (and, with ``resume``, skip those already saved).
+    resume : bool
+        Use the chunks ``store`` holds from an earlier run with the same key.
+    scheduler : str, optional
+        ``local:N`` or a Dask scheduler's address; default: run here.
+    progress : callable, optional
+        Called with the index of each chunk as it finishes (in this process only; on Dask its
+        progress bar shows instead).
+
+    Returns
+    -------
+    list of dict
+        The results, in the order of ``arguments``.
+    """
+    n = len(arguments)
+    client = connect(scheduler) if scheduler is not None else None  # before anything is written
+    results: dict[int, dict[str, np.ndarray]] = {}
+    done = store.start(n, resume) if store is not None else set()
+    for i in sorted(done):
+        results[i] = store.load(i)  # type: ignore[union-attr]
+        if progress:
+            progress(i)
+    todo = [i for i in range(n) if i not in results]
+    if client is None:
+        for i in todo:
+            results[i] = task(*arguments[i])
+            if store is not None:
+                store.save(i, results[i])
+            if progress:
+                progress(i)
+        return [results[i] for i in range(n)]
+    try:
+        results.update(_on_dask(client, task, arguments, todo, store))
+    finally:
+        cluster = getattr(client, "_linetrack_cluster", None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [results[i] for i in range(n)]
+
+
+def _on_dask(client, task, arguments, todo, store) -> dict[int, dict[str, np.ndarray]]:
+    from distributed import as_completed, progress
+
+    futures = {client.submit(task, *arguments[i], pure=False): i for i in todo}
+    got: dict[int, dict[str, np.ndarray]] = {}
+    failure: list[BaseException] = []
+
+    def gather() -> None:  # saves each chunk as it arrives, while the bar runs
+        try:
+            for fut in as_completed(list(futures)):
+                i = futures[fut]
+                got[i] = fut.result()
+                if store is not None:
+                    store.save(i, got[i])
+        except BaseException as exc:  # re-raised in the caller's thread
+            failure.append(exc)
+
+    worker = threading.Thread(target=gather, daemon=True)
+    worker.start()
+    if futures:  # Dask's bar writes to stdout; stdout is for the results (--json)
+        with contextlib.redirect_stdout(sys.stderr):
+            progress(list(futures), notebook=False)
+    worker.join()
+    if failure:
+        raise failure[0]
+    return got
