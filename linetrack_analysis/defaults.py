@@ -36,6 +36,11 @@ DEFAULTS: dict[str, Any] = {
     "batch.rtol": 1e-8,
     "batch.atol": 5e-10,
     "batch.max_steps": 200_000,
+    # -- DOP853 for the loops whose fastest pole times the horizon is at most this (else RODAS4),
+    #    at the batch tolerances times this factor (its global error, at equal local tolerance,
+    #    is larger than RODAS4's on lightly damped loops)
+    "batch.explicit_max_time_scales": 1000.0,
+    "batch.dop853_tolerance_factor": 0.03,
     # -- the longest run, in time scales of the linearised loop (horizon x fastest |pole|):
     #    beyond it a loop is too stiff or too oscillatory for any integrator's step budget
     "model.max_time_scales": 1e6,

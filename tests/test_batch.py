@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from linetrack_analysis.numeric import batch, reference, rodas, simulation
+from linetrack_analysis.defaults import get_default
+from linetrack_analysis.numeric import batch, dop853, linearization, reference, rodas, simulation
 from linetrack_analysis.numeric.scenario import paper_scenario
 
 
@@ -128,3 +129,81 @@ def test_results_are_deterministic(loops):
     a = batch.simulate_batch(params, c0, 20.0)
     b = batch.simulate_batch(params, c0, 20.0, threads=1)
     assert np.array_equal(a.metrics, b.metrics, equal_nan=True)
+
+
+@pytest.mark.parametrize("method", ["rodas4", "dop853", "auto"])
+def test_each_method_matches_the_tight_reference(loops, method):
+    params, c0 = loops
+    t = np.linspace(0, 20, 201)
+    fast = batch.simulate_batch(params, c0, 20.0, t_out=t, method=method)
+    ref = reference.tight_reference(params, c0, t)
+    assert ref.ok and np.all(fast.column("status") == 0)
+    assert ref.errors(fast.trajectories).max() < 1e-6
+
+
+def test_stiff_loops_go_to_rodas4_and_the_rest_to_dop853(loops):
+    params, _ = loops
+    explicit = batch.explicit_lanes(params, 20.0)
+    assert not explicit[0] and explicit[2]  # the stiffest corner, the paper's point
+    q = linearization.batch_linear_quantities(params)
+    fastest = np.abs(q["eigenvalues"]).max(axis=1) * 20.0
+    limit = get_default("batch.explicit_max_time_scales")
+    assert np.array_equal(explicit, fastest <= limit)
+
+
+def test_dop853_metrics_agree_with_tight_rodas4(loops):
+    """Peaks, crossings and settling found on DOP853's dense output, against RODAS4 at 1e-12."""
+    params, c0 = loops
+    fast = batch.simulate_batch(params, c0, 20.0, method="dop853")
+    tight = batch.simulate_batch(params, c0, 20.0, rtol=1e-12, atol=1e-14, method="rodas4")
+    assert np.array_equal(fast.column("status"), tight.column("status"))
+    for name, tol in [
+        ("settling_time", 1e-4),
+        ("peak_c1", 1e-6),
+        ("peak_c3", 1e-6),
+        ("peak_y", 1e-6),
+        ("cross_c1", 1e-6),
+        ("cross_c3", 1e-6),
+        ("cross_y", 1e-6),
+        ("peak_omega", 1e-4),
+    ]:
+        a, b = fast.column(name), tight.column(name)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        scale = np.maximum(1.0, np.abs(b))
+        assert np.nanmax(np.abs(a - b) / scale) < tol, name
+    # far fewer steps than RODAS4 at the same tolerances on the loops it is chosen for
+    explicit = batch.explicit_lanes(params, 20.0)
+    rodas = batch.simulate_batch(params, c0, 20.0, method="rodas4")
+    assert fast.column("nsteps")[explicit].sum() < 0.5 * rodas.column("nsteps")[explicit].sum()
+
+
+def test_the_generated_dop853_step_has_order_eight():
+    """Fixed steps of the generated step on the paper's loop: halving h divides the error by ~2^8."""
+    rhs, _ = batch.closed_loop_functions()
+    step = dop853.make_dop853_step(rhs)
+    p = (0.1, 3.0, 10.0, 1.0, 1.0, 0.5)
+    t = np.array([0.0, 2.0])
+    exact = reference.dop853_trajectories(np.array([p]), np.array([[0.8, 0.6]]), t)[0][0, -1]
+
+    def error(n: int) -> float:
+        a, b = 0.8, 0.6
+        fa, fb = rhs(a, b, *p)
+        for _ in range(n):
+            out = step(a, b, fa, fb, 2.0 / n, *p)
+            a, b, fa, fb = out[0], out[1], out[2], out[3]
+        return float(np.abs(np.array([a, b]) - exact).max())
+
+    e1, e2 = error(8), error(16)
+    assert e1 > 1e-12 and e1 / e2 > 2**7
+
+
+def test_the_dense_output_joins_the_step_ends():
+    rhs, _ = batch.closed_loop_functions()
+    step = dop853.make_dop853_step(rhs)
+    p = (0.1, 3.0, 10.0, 1.0, 1.0, 0.5)
+    fa, fb = rhs(0.8, 0.6, *p)
+    out = step(0.8, 0.6, fa, fb, 0.1, *p)
+    fa_, fb_ = out[8:15], out[15:22]
+    assert dop853.dense(0.0, 0.8, *fa_) == 0.8 and dop853.dense(0.0, 0.6, *fb_) == 0.6
+    assert math.isclose(dop853.dense(1.0, 0.8, *fa_), out[0], rel_tol=1e-15)
+    assert math.isclose(dop853.dense(1.0, 0.6, *fb_), out[1], rel_tol=1e-15)

@@ -51,7 +51,7 @@ import sympy as sp
 from ..defaults import get_default
 from ..symbolic import geometry, kinematics, lyapunov
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
-from . import rodas
+from . import dop853, rodas
 from .rodas import JIT_OPTIONS
 from .status import BATCH_CODES, Status
 
@@ -62,12 +62,19 @@ __all__ = [
     "BatchResult",
     "IntegrationSettings",
     "closed_loop_functions",
+    "explicit_lanes",
     "image_points_of_coefficients",
     "simulate_batch",
 ]
 
 #: Meaning of the kernel's status codes (see :data:`.status.BATCH_CODES`).
 STATUS = dict(enumerate(BATCH_CODES))
+#: Bisections for an extremum inside a DOP853 step: the instant to 2^-30 of the step, where the
+#: value's error is of order (2^-30 h)^2 times its second derivative.
+EXTREMUM_BISECTIONS = 30
+#: In a DOP853 step whose sampled |omega| comes within this fraction of the running peak, the
+#: peak is searched for around the largest sample (golden section on the dense output).
+OMEGA_REFINE_FRACTION = 0.95
 #: Where in each step (fractions of it) the peak of |omega| is also looked for, on the interpolant.
 OMEGA_PROBES = (0.25, 0.5, 0.75)
 #: Columns of :attr:`BatchResult.metrics`.
@@ -105,7 +112,7 @@ IntegrationSettings = collections.namedtuple(
     "IntegrationSettings",
     [
         "t_end", "rtol", "atol", "band_fraction", "max_steps", "store",
-        "fov", "u_min", "u_max", "v_min", "v_max", "spacing",
+        "fov", "u_min", "u_max", "v_min", "v_max", "spacing", "explicit_rtol_factor",
     ],
 )  # fmt: skip
 #: No image rectangle: ``(u_min, u_max, v_min, v_max, spacing)``, unused then.
@@ -332,12 +339,272 @@ def _kernel():
         met[_I_FINAL_C1] = ya
         met[_I_FINAL_C3] = yb
 
+    dstep = dop853.make_dop853_step(rhs_fn)
+    dense = dop853.dense
+
+    @numba.njit(**JIT_OPTIONS)
+    def dense_at(x, ya, yb, F):
+        """Both components of a DOP853 step's dense output at the fraction ``x``."""
+        return (
+            dense(x, ya, F[0], F[1], F[2], F[3], F[4], F[5], F[6]),
+            dense(x, yb, F[7], F[8], F[9], F[10], F[11], F[12], F[13]),
+        )
+
+    @numba.njit(**JIT_OPTIONS)
+    def rate_zero(ya, yb, F, comp, f_start, p):
+        """Where the rate of component ``comp`` changes sign in the step, by bisection on the dense output."""
+        lo, hi = 0.0, 1.0
+        for _ in range(EXTREMUM_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            za, zb = dense_at(mid, ya, yb, F)
+            ra, rb = rhs_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+            if (ra if comp == 0 else rb) * f_start > 0:
+                lo = mid
+            else:
+                hi = mid
+        x = 0.5 * (lo + hi)
+        za, zb = dense_at(x, ya, yb, F)
+        return x, za, zb
+
+    @numba.njit(**JIT_OPTIONS)
+    def abs_omega_at(x, ya, yb, F, p):
+        za, zb = dense_at(x, ya, yb, F)
+        (wv,) = omega_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+        return abs(wv)
+
+    @numba.njit(**JIT_OPTIONS)
+    def omega_peak(ya, yb, F, p, lo, hi):
+        """The largest |omega| in ``[lo, hi]`` of the step, by golden-section search."""
+        g = 0.6180339887498949
+        a, b = lo, hi
+        x1, x2 = b - g * (b - a), a + g * (b - a)
+        w1, w2 = abs_omega_at(x1, ya, yb, F, p), abs_omega_at(x2, ya, yb, F, p)
+        for _ in range(EXTREMUM_BISECTIONS):
+            if w1 > w2:
+                b, x2, w2 = x2, x1, w1
+                x1 = b - g * (b - a)
+                w1 = abs_omega_at(x1, ya, yb, F, p)
+            else:
+                a, x1, w1 = x1, x2, w2
+                x2 = a + g * (b - a)
+                w2 = abs_omega_at(x2, ya, yb, F, p)
+        return max(w1, w2)
+
+    @numba.njit(**JIT_OPTIONS)
+    def value_zero(ya, yb, F):
+        """Where c1 crosses zero in the step, by bisection on the dense output; c3 there."""
+        lo, hi = 0.0, 1.0
+        for _ in range(rodas.BISECTION_ITERATIONS):
+            mid = 0.5 * (lo + hi)
+            za, _ = dense_at(mid, ya, yb, F)
+            if za * ya > 0:
+                lo = mid
+            else:
+                hi = mid
+        return dense_at(0.5 * (lo + hi), ya, yb, F)[1]
+
+    @numba.njit(**JIT_OPTIONS)
+    def track_extrema_dop(ext, signs, ya, yb, fa, fb, na, nb, nfa, nfb, F, p, band):
+        """Update peaks and zero crossings with one accepted DOP853 step (on its dense output).
+
+        Also returns the last fraction of the step at which it is outside the band at an
+        interior extremum (-1 if none), so that an excursion inside one step is seen.
+        """
+        peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
+        sg1, sg3, sgy = signs
+        lo1, hi1 = min(ya, na), max(ya, na)
+        lo3, hi3 = min(yb, nb), max(yb, nb)
+        last_out = -1.0
+        if fa * nfa < 0:  # c1 has an extremum inside the step
+            x, v, _ = rate_zero(ya, yb, F, 0, fa, p)
+            lo1, hi1 = min(lo1, v), max(hi1, v)
+            if abs(v) > band:
+                last_out = max(last_out, x)
+        if fb * nfb < 0:
+            x, _, v = rate_zero(ya, yb, F, 1, fb, p)
+            lo3, hi3 = min(lo3, v), max(hi3, v)
+            if abs(v) > band:
+                last_out = max(last_out, x)
+        cross1 = max(cross1, -sg1 * lo1, -sg1 * hi1)
+        cross3 = max(cross3, -sg3 * lo3, -sg3 * hi3)
+        peak1 = max(peak1, -lo1, hi1)
+        peak3 = max(peak3, -lo3, hi3)
+        (yv,) = y_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+        peaky = max(peaky, abs(yv))
+        crossy = max(crossy, -sgy * yv)
+        if ya * na < 0:  # c1 crosses 0: y is extremal there (dy/dt = s sin(theta))
+            (ym,) = y_fn(0.0, value_zero(ya, yb, F), p[0], p[1], p[2], p[3], p[4], p[5])
+            peaky = max(peaky, abs(ym))
+            crossy = max(crossy, -sgy * ym)
+        # |omega| at the step's ends and probes; near the running peak, the largest sample's
+        # neighbourhood is searched on the dense output
+        (w_end,) = omega_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+        (w_start,) = omega_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        best_x, best_w, prev_x, lo_x, hi_x = 0.0, abs(w_start), 0.0, 0.0, 0.0
+        for k in range(len(OMEGA_PROBES) + 1):
+            x = OMEGA_PROBES[k] if k < len(OMEGA_PROBES) else 1.0
+            w = abs_omega_at(x, ya, yb, F, p) if k < len(OMEGA_PROBES) else abs(w_end)
+            if w > best_w:
+                best_x, best_w, lo_x = x, w, prev_x
+            prev_x = x
+        hi_x = 1.0
+        for k in range(len(OMEGA_PROBES)):
+            if OMEGA_PROBES[k] > best_x:
+                hi_x = OMEGA_PROBES[k]
+                break
+        if best_x == 0.0:
+            hi_x = OMEGA_PROBES[0]
+        if best_w >= OMEGA_REFINE_FRACTION * peakw:
+            best_w = max(best_w, omega_peak(ya, yb, F, p, lo_x, hi_x))
+        peakw = max(peakw, best_w)
+        ext = (peak1, peak3, peaky, peakw, cross1, cross3, crossy)
+        return ext, last_out
+
+    @numba.njit(**JIT_OPTIONS)
+    def band_entry_dop(ya, yb, F, band, start):
+        """When a DOP853 step enters the band after ``start`` (outside there), by bisection."""
+        lo, hi = start, 1.0
+        for _ in range(rodas.BISECTION_ITERATIONS):
+            mid = 0.5 * (lo + hi)
+            za, zb = dense_at(mid, ya, yb, F)
+            if max(abs(za), abs(zb)) > band:
+                lo = mid
+            else:
+                hi = mid
+        return hi
+
+    @numba.njit(**JIT_OPTIONS)
+    def lane_dop(p, c0, cfg, t_out, traj, met):
+        """Integrate one non-stiff loop with DOP853; the same outputs as :func:`lane`."""
+        rtol, atol = cfg.rtol * cfg.explicit_rtol_factor, cfg.atol * cfg.explicit_rtol_factor
+        ya, yb = c0[0], c0[1]
+        fa, fb = rhs_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        ext, signs = start_extrema(ya, yb, p)
+        band = cfg.band_fraction * max(abs(ya), abs(yb))
+        hstep = rodas.initial_step(ya, yb, fa, fb, rtol, atol, cfg.t_end)
+        t = 0.0
+        iout = 0
+        if cfg.store:
+            traj[0, 0] = ya
+            traj[0, 1] = yb
+            iout = 1
+        status, nsteps, nrej = _OK, 0, 0
+        if cfg.fov and not in_view(ya, yb, p, cfg):
+            status = _LOST
+            t = cfg.t_end
+        outside = band > 0.0
+        exit_t, exit_h, exit_a, exit_b, exit_x = -1.0, 0.0, 0.0, 0.0, 0.0
+        exit_F = (0.0,) * 14
+        while t < cfg.t_end * (1 - _END_RTOL):
+            if nsteps >= cfg.max_steps:
+                status = _TOO_MANY
+                break
+            hcur = min(hstep, cfg.t_end - t)
+            last_to_target = hcur == cfg.t_end - t
+            out = dstep(ya, yb, fa, fb, hcur, p[0], p[1], p[2], p[3], p[4], p[5])
+            na, nb, nfa, nfb = out[0], out[1], out[2], out[3]
+            err = dop853.error_norm(
+                out[4], out[5], out[6], out[7], ya, yb, na, nb, hcur, rtol, atol
+            )
+            if not (math.isfinite(err) and math.isfinite(na) and math.isfinite(nb)):
+                nrej += 1
+                hstep = rodas.NONFINITE_SHRINK * hcur
+                if hstep < rodas.MIN_STEP_RELATIVE * max(1.0, t):
+                    status = _NON_FINITE
+                    break
+                continue
+            if err > 1.0:
+                nrej += 1
+                hstep = hcur * dop853.rejected_step_ratio(err)
+                continue
+            nsteps += 1
+            F = (
+                out[8], out[9], out[10], out[11], out[12], out[13], out[14],
+                out[15], out[16], out[17], out[18], out[19], out[20], out[21],
+            )  # fmt: skip
+            t_new = cfg.t_end if last_to_target else t + hcur
+            if cfg.store:
+                while iout < t_out.size and t_out[iout] <= t_new:
+                    traj[iout, 0], traj[iout, 1] = dense_at((t_out[iout] - t) / hcur, ya, yb, F)
+                    iout += 1
+            else:
+                ext, last_out = track_extrema_dop(
+                    ext, signs, ya, yb, fa, fb, na, nb, nfa, nfb, F, p, band
+                )
+                now_outside = max(abs(na), abs(nb)) > band
+                if not now_outside and (outside or last_out >= 0.0):
+                    exit_t, exit_h, exit_a, exit_b, exit_F = t, hcur, ya, yb, F
+                    exit_x = max(0.0, last_out)
+                outside = now_outside
+            t = t_new
+            ya, yb, fa, fb = na, nb, nfa, nfb
+            if abs(ya) > c1_limit:
+                status = _LEFT
+                break
+            if cfg.fov and not in_view(ya, yb, p, cfg):
+                status = _LOST
+                break
+            hstep = hcur * dop853.accepted_step_ratio(err)
+        settle = -1.0
+        if status == _OK:
+            if band == 0.0 or (not outside and exit_t < 0.0):
+                settle = 0.0
+            elif not outside:
+                settle = exit_t + band_entry_dop(exit_a, exit_b, exit_F, band, exit_x) * exit_h
+        met[_I_STATUS] = status
+        met[_I_NSTEPS] = nsteps
+        met[_I_NREJECT] = nrej
+        met[_I_SETTLE] = settle
+        for k in range(len(ext)):
+            met[_I_EXTREMA[k]] = ext[k]
+        met[_I_FINAL_C1] = ya
+        met[_I_FINAL_C3] = yb
+
     @numba.njit(parallel=True, **JIT_OPTIONS)
-    def run(params, c0, cfg, t_out, traj, met):
+    def run(params, c0, cfg, t_out, traj, met, explicit):
         for i in numba.prange(params.shape[0]):
-            lane(params[i], c0[i], cfg, t_out, traj[i], met[i])
+            if explicit[i]:
+                lane_dop(params[i], c0[i], cfg, t_out, traj[i], met[i])
+            else:
+                lane(params[i], c0[i], cfg, t_out, traj[i], met[i])
 
     return run
+
+
+def explicit_lanes(params: np.ndarray, horizon: float) -> np.ndarray:
+    """Which loops DOP853 integrates, from the linearisation of Eqs. (11) + (14) at ``c = 0``.
+
+    An explicit method's step is bounded by its stability region: about
+    ``3.3 / |lambda|`` for DOP853, with ``lambda`` the fastest pole. A loop
+    whose fastest pole, times the horizon, exceeds ``batch.explicit_max_time_scales``
+    would need more steps than RODAS4, which is L-stable, takes; it goes to RODAS4.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    horizon : float
+        The integration time.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` booleans: ``True`` for DOP853.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> p = np.array([[0.1, 3.0, 10.0, 1.0, 1.0, 0.5], [0.025, 30.0, 1.0, 1.0, 1.0, 0.25]])
+    >>> explicit_lanes(p, 20.0).tolist()
+    [True, False]
+    """
+    from .linearization import batch_linear_quantities
+
+    if params.shape[0] == 0:
+        return np.zeros(0, dtype=np.bool_)
+    fastest = np.max(np.abs(batch_linear_quantities(params)["eigenvalues"]), axis=1)
+    limit = float(get_default("batch.explicit_max_time_scales"))
+    return np.ascontiguousarray(np.nan_to_num(fastest * horizon, nan=np.inf) <= limit)
 
 
 @dataclass(frozen=True)
@@ -392,6 +659,7 @@ def simulate_batch(
     max_steps: int | None = None,
     threads: int | None = None,
     view: tuple[float, float, float, float, float] | None = None,
+    method: str = "auto",
 ) -> BatchResult:
     """Integrate N closed loops, Eqs. (11) + (14), with error control.
 
@@ -421,6 +689,9 @@ def simulate_batch(
         ``(u_min, u_max, v_min, v_max, spacing)``: the image rectangle and the
         points of Eq. (6); a loop that takes either point out of it (checked at
         each accepted step) ends with ``lost_line``. Default: an unbounded image.
+    method : str
+        ``"rodas4"``, ``"dop853"`` or ``"auto"``: each loop by DOP853 if it is
+        not stiff (see :func:`explicit_lanes`), else by RODAS4.
 
     Returns
     -------
@@ -463,6 +734,12 @@ def simulate_batch(
         kernel_out = np.zeros(1)
         t_end = float(horizon)
     met = np.zeros((n, len(METRIC_COLUMNS)))
+    if method == "auto":
+        explicit = explicit_lanes(params, t_end)
+    elif method in ("rodas4", "dop853"):
+        explicit = np.full(n, method == "dop853")
+    else:
+        raise ValueError(f"method = {method!r}: must be 'auto', 'rodas4' or 'dop853'")
     run = _kernel()
     old = numba.get_num_threads()
     numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
@@ -474,6 +751,7 @@ def simulate_batch(
         max_steps=int(cfg_values["max_steps"]),
         store=store,
         fov=view is not None,
+        explicit_rtol_factor=float(get_default("batch.dop853_tolerance_factor")),
         **dict(
             zip(
                 ("u_min", "u_max", "v_min", "v_max", "spacing"),
@@ -483,7 +761,7 @@ def simulate_batch(
         ),
     )
     try:
-        run(params, c0, cfg, kernel_out, traj, met)
+        run(params, c0, cfg, kernel_out, traj, met, explicit)
     finally:
         numba.set_num_threads(old)
     settle = met[:, _I_SETTLE]

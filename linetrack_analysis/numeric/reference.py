@@ -278,6 +278,7 @@ def tight_reference(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> Refere
         rtol=r_rtol,
         atol=atol,
         max_steps=int(get_default("reference.max_steps")),
+        method="rodas4",  # RODAS4 on every loop: the method unrelated to DOP853
     )
     agreement = np.max(np.abs(dop - rodas.trajectories), axis=(1, 2))
     agreement = np.where(np.isfinite(agreement), agreement, np.inf)
