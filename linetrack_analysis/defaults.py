@@ -40,7 +40,7 @@ DEFAULTS: dict[str, Any] = {
     #    at the batch tolerances times this factor (its global error, at equal local tolerance,
     #    is larger than RODAS4's on lightly damped loops)
     "batch.explicit_max_time_scales": 1000.0,
-    "batch.dop853_tolerance_factor": 0.03,
+    "batch.dop853_tolerance_factor": 0.01,
     # -- the longest run, in time scales of the linearised loop (horizon x fastest |pole|):
     #    beyond it a loop is too stiff or too oscillatory for any integrator's step budget
     "model.max_time_scales": 1e6,

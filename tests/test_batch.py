@@ -180,7 +180,7 @@ def test_dop853_metrics_agree_with_tight_rodas4(loops):
 def test_the_generated_dop853_step_has_order_eight():
     """Fixed steps of the generated step on the paper's loop: halving h divides the error by ~2^8."""
     rhs, _ = batch.closed_loop_functions()
-    step = dop853.make_dop853_step(rhs)
+    step, _ = dop853.make_dop853_step(rhs)
     p = (0.1, 3.0, 10.0, 1.0, 1.0, 0.5)
     t = np.array([0.0, 2.0])
     exact = reference.dop853_trajectories(np.array([p]), np.array([[0.8, 0.6]]), t)[0][0, -1]
@@ -199,11 +199,12 @@ def test_the_generated_dop853_step_has_order_eight():
 
 def test_the_dense_output_joins_the_step_ends():
     rhs, _ = batch.closed_loop_functions()
-    step = dop853.make_dop853_step(rhs)
+    step, coefficients = dop853.make_dop853_step(rhs)
     p = (0.1, 3.0, 10.0, 1.0, 1.0, 0.5)
     fa, fb = rhs(0.8, 0.6, *p)
     out = step(0.8, 0.6, fa, fb, 0.1, *p)
-    fa_, fb_ = out[8:15], out[15:22]
+    F = coefficients(0.8, 0.6, out[0], out[1], 0.1, out[8], out[9], *p)
+    fa_, fb_ = F[:7], F[7:]
     assert dop853.dense(0.0, 0.8, *fa_) == 0.8 and dop853.dense(0.0, 0.6, *fb_) == 0.6
     assert math.isclose(dop853.dense(1.0, 0.8, *fa_), out[0], rel_tol=1e-15)
     assert math.isclose(dop853.dense(1.0, 0.6, *fb_), out[1], rel_tol=1e-15)

@@ -72,9 +72,6 @@ STATUS = dict(enumerate(BATCH_CODES))
 #: Bisections for an extremum inside a DOP853 step: the instant to 2^-30 of the step, where the
 #: value's error is of order (2^-30 h)^2 times its second derivative.
 EXTREMUM_BISECTIONS = 30
-#: In a DOP853 step whose sampled |omega| comes within this fraction of the running peak, the
-#: peak is searched for around the largest sample (golden section on the dense output).
-OMEGA_REFINE_FRACTION = 0.95
 #: Where in each step (fractions of it) the peak of |omega| is also looked for, on the interpolant.
 OMEGA_PROBES = (0.25, 0.5, 0.75)
 #: Columns of :attr:`BatchResult.metrics`.
@@ -183,6 +180,10 @@ def _kernel():
     """Compile the batch kernel (once per process) from the sympy derivation."""
     rhs_fn, jac_fn = closed_loop_functions()
     omega_fn = _compiled((lyapunov.control_law(),))
+    # d omega / dt along the loop: where it changes sign inside a DOP853 step, |omega| may peak
+    law = lyapunov.control_law()
+    loop = kinematics.image_dynamics().subs(omega, law)
+    omega_rate_fn = _compiled((sp.diff(law, c1) * loop[0] + sp.diff(law, c3) * loop[1],))
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
     points_fn = numba.njit(**JIT_OPTIONS)(
         sp.lambdify((c1, c3, f, h, _D), image_points_of_coefficients(), "math", cse=True)
@@ -339,8 +340,9 @@ def _kernel():
         met[_I_FINAL_C1] = ya
         met[_I_FINAL_C3] = yb
 
-    dstep = dop853.make_dop853_step(rhs_fn)
+    dstep, dcoef = dop853.make_dop853_step(rhs_fn)
     dense = dop853.dense
+    no_dense = (0.0,) * 14
 
     @numba.njit(**JIT_OPTIONS)
     def dense_at(x, ya, yb, F):
@@ -352,43 +354,23 @@ def _kernel():
 
     @numba.njit(**JIT_OPTIONS)
     def rate_zero(ya, yb, F, comp, f_start, p):
-        """Where the rate of component ``comp`` changes sign in the step, by bisection on the dense output."""
+        """Where the rate of ``comp`` (0: c1, 1: c3, 2: omega) changes sign in the step (bisection)."""
         lo, hi = 0.0, 1.0
         for _ in range(EXTREMUM_BISECTIONS):
             mid = 0.5 * (lo + hi)
             za, zb = dense_at(mid, ya, yb, F)
-            ra, rb = rhs_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
-            if (ra if comp == 0 else rb) * f_start > 0:
+            if comp == 2:
+                (r,) = omega_rate_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+            else:
+                ra, rb = rhs_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+                r = ra if comp == 0 else rb
+            if r * f_start > 0:
                 lo = mid
             else:
                 hi = mid
         x = 0.5 * (lo + hi)
         za, zb = dense_at(x, ya, yb, F)
         return x, za, zb
-
-    @numba.njit(**JIT_OPTIONS)
-    def abs_omega_at(x, ya, yb, F, p):
-        za, zb = dense_at(x, ya, yb, F)
-        (wv,) = omega_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
-        return abs(wv)
-
-    @numba.njit(**JIT_OPTIONS)
-    def omega_peak(ya, yb, F, p, lo, hi):
-        """The largest |omega| in ``[lo, hi]`` of the step, by golden-section search."""
-        g = 0.6180339887498949
-        a, b = lo, hi
-        x1, x2 = b - g * (b - a), a + g * (b - a)
-        w1, w2 = abs_omega_at(x1, ya, yb, F, p), abs_omega_at(x2, ya, yb, F, p)
-        for _ in range(EXTREMUM_BISECTIONS):
-            if w1 > w2:
-                b, x2, w2 = x2, x1, w1
-                x1 = b - g * (b - a)
-                w1 = abs_omega_at(x1, ya, yb, F, p)
-            else:
-                a, x1, w1 = x1, x2, w2
-                x2 = a + g * (b - a)
-                w2 = abs_omega_at(x2, ya, yb, F, p)
-        return max(w1, w2)
 
     @numba.njit(**JIT_OPTIONS)
     def value_zero(ya, yb, F):
@@ -404,11 +386,14 @@ def _kernel():
         return dense_at(0.5 * (lo + hi), ya, yb, F)[1]
 
     @numba.njit(**JIT_OPTIONS)
-    def track_extrema_dop(ext, signs, ya, yb, fa, fb, na, nb, nfa, nfb, F, p, band):
-        """Update peaks and zero crossings with one accepted DOP853 step (on its dense output).
+    def track_extrema_dop(ext, signs, ya, yb, fa, fb, wd0, na, nb, nfa, nfb, wd1, F, p, band):
+        """Update peaks and zero crossings with one accepted DOP853 step.
 
-        Also returns the last fraction of the step at which it is outside the band at an
-        interior extremum (-1 if none), so that an excursion inside one step is seen.
+        An extremum of c1, c3 or omega inside the step is where its rate changes sign
+        between the step's ends (``wd0``, ``wd1``: omega's rate), located on the dense
+        output ``F`` (computed only for such steps). Also returns the last fraction of the
+        step at which it is outside the band at an interior extremum (-1 if none), so that
+        an excursion inside one step is seen.
         """
         peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
         sg1, sg3, sgy = signs
@@ -436,29 +421,13 @@ def _kernel():
             (ym,) = y_fn(0.0, value_zero(ya, yb, F), p[0], p[1], p[2], p[3], p[4], p[5])
             peaky = max(peaky, abs(ym))
             crossy = max(crossy, -sgy * ym)
-        # |omega| at the step's ends and probes; near the running peak, the largest sample's
-        # neighbourhood is searched on the dense output
-        (w_end,) = omega_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
-        (w_start,) = omega_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
-        best_x, best_w, prev_x, lo_x, hi_x = 0.0, abs(w_start), 0.0, 0.0, 0.0
-        for k in range(len(OMEGA_PROBES) + 1):
-            x = OMEGA_PROBES[k] if k < len(OMEGA_PROBES) else 1.0
-            w = abs_omega_at(x, ya, yb, F, p) if k < len(OMEGA_PROBES) else abs(w_end)
-            if w > best_w:
-                best_x, best_w, lo_x = x, w, prev_x
-            prev_x = x
-        hi_x = 1.0
-        for k in range(len(OMEGA_PROBES)):
-            if OMEGA_PROBES[k] > best_x:
-                hi_x = OMEGA_PROBES[k]
-                break
-        if best_x == 0.0:
-            hi_x = OMEGA_PROBES[0]
-        if best_w >= OMEGA_REFINE_FRACTION * peakw:
-            best_w = max(best_w, omega_peak(ya, yb, F, p, lo_x, hi_x))
-        peakw = max(peakw, best_w)
-        ext = (peak1, peak3, peaky, peakw, cross1, cross3, crossy)
-        return ext, last_out
+        (wv,) = omega_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+        peakw = max(peakw, abs(wv))
+        if wd0 * wd1 < 0:  # omega has an extremum inside the step
+            _, za, zb = rate_zero(ya, yb, F, 2, wd0, p)
+            (wv,) = omega_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+            peakw = max(peakw, abs(wv))
+        return (peak1, peak3, peaky, peakw, cross1, cross3, crossy), last_out
 
     @numba.njit(**JIT_OPTIONS)
     def band_entry_dop(ya, yb, F, band, start):
@@ -479,6 +448,7 @@ def _kernel():
         rtol, atol = cfg.rtol * cfg.explicit_rtol_factor, cfg.atol * cfg.explicit_rtol_factor
         ya, yb = c0[0], c0[1]
         fa, fb = rhs_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        (wd,) = omega_rate_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
         ext, signs = start_extrema(ya, yb, p)
         band = cfg.band_fraction * max(abs(ya), abs(yb))
         hstep = rodas.initial_step(ya, yb, fa, fb, rtol, atol, cfg.t_end)
@@ -494,18 +464,18 @@ def _kernel():
             t = cfg.t_end
         outside = band > 0.0
         exit_t, exit_h, exit_a, exit_b, exit_x = -1.0, 0.0, 0.0, 0.0, 0.0
-        exit_F = (0.0,) * 14
+        exit_F = no_dense
+        rejected = False
         while t < cfg.t_end * (1 - _END_RTOL):
             if nsteps >= cfg.max_steps:
                 status = _TOO_MANY
                 break
             hcur = min(hstep, cfg.t_end - t)
             last_to_target = hcur == cfg.t_end - t
-            out = dstep(ya, yb, fa, fb, hcur, p[0], p[1], p[2], p[3], p[4], p[5])
-            na, nb, nfa, nfb = out[0], out[1], out[2], out[3]
-            err = dop853.error_norm(
-                out[4], out[5], out[6], out[7], ya, yb, na, nb, hcur, rtol, atol
+            na, nb, nfa, nfb, e5a, e5b, e3a, e3b, Ka, Kb = dstep(
+                ya, yb, fa, fb, hcur, p[0], p[1], p[2], p[3], p[4], p[5]
             )
+            err = dop853.error_norm(e5a, e5b, e3a, e3b, ya, yb, na, nb, hcur, rtol, atol)
             if not (math.isfinite(err) and math.isfinite(na) and math.isfinite(nb)):
                 nrej += 1
                 hstep = rodas.NONFINITE_SHRINK * hcur
@@ -516,26 +486,30 @@ def _kernel():
             if err > 1.0:
                 nrej += 1
                 hstep = hcur * dop853.rejected_step_ratio(err)
+                rejected = True
                 continue
             nsteps += 1
-            F = (
-                out[8], out[9], out[10], out[11], out[12], out[13], out[14],
-                out[15], out[16], out[17], out[18], out[19], out[20], out[21],
-            )  # fmt: skip
             t_new = cfg.t_end if last_to_target else t + hcur
             if cfg.store:
+                F = dcoef(ya, yb, na, nb, hcur, Ka, Kb, p[0], p[1], p[2], p[3], p[4], p[5])
                 while iout < t_out.size and t_out[iout] <= t_new:
                     traj[iout, 0], traj[iout, 1] = dense_at((t_out[iout] - t) / hcur, ya, yb, F)
                     iout += 1
             else:
-                ext, last_out = track_extrema_dop(
-                    ext, signs, ya, yb, fa, fb, na, nb, nfa, nfb, F, p, band
-                )
+                (wd_new,) = omega_rate_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
                 now_outside = max(abs(na), abs(nb)) > band
+                interior = fa * nfa < 0 or fb * nfb < 0 or ya * na < 0 or wd * wd_new < 0
+                F = no_dense
+                if interior or (outside and not now_outside):
+                    F = dcoef(ya, yb, na, nb, hcur, Ka, Kb, p[0], p[1], p[2], p[3], p[4], p[5])
+                ext, last_out = track_extrema_dop(
+                    ext, signs, ya, yb, fa, fb, wd, na, nb, nfa, nfb, wd_new, F, p, band
+                )
                 if not now_outside and (outside or last_out >= 0.0):
                     exit_t, exit_h, exit_a, exit_b, exit_F = t, hcur, ya, yb, F
                     exit_x = max(0.0, last_out)
                 outside = now_outside
+                wd = wd_new
             t = t_new
             ya, yb, fa, fb = na, nb, nfa, nfb
             if abs(ya) > c1_limit:
@@ -544,7 +518,11 @@ def _kernel():
             if cfg.fov and not in_view(ya, yb, p, cfg):
                 status = _LOST
                 break
-            hstep = hcur * dop853.accepted_step_ratio(err)
+            ratio = dop853.accepted_step_ratio(err)
+            hstep = hcur * (
+                min(1.0, ratio) if rejected else ratio
+            )  # no growth right after a rejection
+            rejected = False
         settle = -1.0
         if status == _OK:
             if band == 0.0 or (not outside and exit_t < 0.0):

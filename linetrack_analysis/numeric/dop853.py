@@ -83,7 +83,7 @@ def _sum(coeffs: np.ndarray, names: list[str]) -> str:
 
 
 def make_dop853_step(rhs):
-    """Build one DOP853 step with its dense output for a 2-state system with 6 parameters, e.g. Eqs. (11) + (14).
+    """Build one DOP853 step and its dense output for a 2-state system with 6 parameters, e.g. Eqs. (11) + (14).
 
     Parameters
     ----------
@@ -92,45 +92,57 @@ def make_dop853_step(rhs):
 
     Returns
     -------
-    numba function
-        ``step(ya, yb, fa, fb, h, p0, ..., p5)`` returning a tuple of 22
-        floats: the new state ``na, nb``, its rate ``nfa, nfb``, the error
-        estimates ``e5a, e5b, e3a, e3b`` (not yet weighted) and the dense
-        output ``Fa0 .. Fa6, Fb0 .. Fb6``.
+    tuple of numba functions
+        ``step(ya, yb, fa, fb, h, p0, ..., p5)`` returns the new state
+        ``na, nb``, its rate ``nfa, nfb``, the error estimates
+        ``e5a, e5b, e3a, e3b`` (not yet weighted) and the 13 stages of each
+        component, ``Ka, Kb``. ``coefficients(ya, yb, na, nb, h, Ka, Kb, p0,
+        ..., p5)`` returns the dense output's 14 coefficients
+        ``Fa0 .. Fa6, Fb0 .. Fb6``; it costs 3 more evaluations of ``rhs``, so
+        it is called only for the steps that need it.
     """
     tab = dop853_tableau()
     A, B, D = tab["A"], tab["B"], tab["D"]
     n = int(tab["stages"])
     ps = "p0, p1, p2, p3, p4, p5"
     lines = [f"def step(ya, yb, fa, fb, h, {ps}):", "    k0a = fa", "    k0b = fb"]
-    for s in range(1, A.shape[0]):
-        if s == n:  # the rate at the step's end is stage n (FSAL), then the dense stages
-            lines.append(f"    na = ya + h * ({_sum(B, [f'k{j}a' for j in range(n)])})")
-            lines.append(f"    nb = yb + h * ({_sum(B, [f'k{j}b' for j in range(n)])})")
-            lines.append(f"    k{n}a, k{n}b = rhs(na, nb, {ps})")
-            continue
+    for s in range(1, n):
+        za = _sum(A[s, :s], [f"k{j}a" for j in range(s)])
+        zb = _sum(A[s, :s], [f"k{j}b" for j in range(s)])
+        lines.append(f"    k{s}a, k{s}b = rhs(ya + h * ({za}), yb + h * ({zb}), {ps})")
+    lines.append(f"    na = ya + h * ({_sum(B, [f'k{j}a' for j in range(n)])})")
+    lines.append(f"    nb = yb + h * ({_sum(B, [f'k{j}b' for j in range(n)])})")
+    lines.append(f"    k{n}a, k{n}b = rhs(na, nb, {ps})")  # the rate at the end (FSAL)
+    for c in "ab":
+        for name, w in (("e5", tab["E5"]), ("e3", tab["E3"])):
+            lines.append(f"    {name}{c} = {_sum(w, [f'k{j}{c}' for j in range(n + 1)])}")
+    ka = ", ".join(f"k{j}a" for j in range(n + 1))
+    kb = ", ".join(f"k{j}b" for j in range(n + 1))
+    lines.append(f"    return na, nb, k{n}a, k{n}b, e5a, e5b, e3a, e3b, ({ka}), ({kb})")
+    lines.append("")
+    lines.append(f"def coefficients(ya, yb, na, nb, h, Ka, Kb, {ps}):")
+    for c in "ab":
+        lines += [f"    k{j}{c} = K{c}[{j}]" for j in range(n + 1)]
+    for s in range(n + 1, A.shape[0]):  # the dense output's extra stages
         za = _sum(A[s, :s], [f"k{j}a" for j in range(s)])
         zb = _sum(A[s, :s], [f"k{j}b" for j in range(s)])
         lines.append(f"    k{s}a, k{s}b = rhs(ya + h * ({za}), yb + h * ({zb}), {ps})")
     for c in "ab":
-        for name, w in (("e5", tab["E5"]), ("e3", tab["E3"])):
-            lines.append(f"    {name}{c} = {_sum(w, [f'k{j}{c}' for j in range(n + 1)])}")
         lines += [
             f"    d{c} = n{c} - y{c}",
             f"    F{c}0 = d{c}",
-            f"    F{c}1 = h * f{c} - d{c}",
-            f"    F{c}2 = 2.0 * d{c} - h * (k{n}{c} + f{c})",
+            f"    F{c}1 = h * k0{c} - d{c}",
+            f"    F{c}2 = 2.0 * d{c} - h * (k{n}{c} + k0{c})",
         ]
         for i in range(D.shape[0]):
             lines.append(
                 f"    F{c}{3 + i} = h * ({_sum(D[i], [f'k{j}{c}' for j in range(A.shape[0])])})"
             )
-    out = ["na", "nb", f"k{n}a", f"k{n}b", "e5a", "e5b", "e3a", "e3b"]
-    out += [f"F{c}{i}" for c in "ab" for i in range(7)]
-    lines.append(f"    return {', '.join(out)}")
+    lines.append(f"    return {', '.join(f'F{c}{i}' for c in 'ab' for i in range(7))}")
     namespace = {"rhs": rhs}
     exec(compile("\n".join(lines), "<dop853 step>", "exec"), namespace)  # our own generated source
-    return numba.njit(**JIT_OPTIONS)(namespace["step"])
+    jit = numba.njit(**JIT_OPTIONS)
+    return jit(namespace["step"]), jit(namespace["coefficients"])
 
 
 @numba.njit(**JIT_OPTIONS)
@@ -144,7 +156,7 @@ def dense(x, y0, F0, F1, F2, F3, F4, F5, F6):
     y0 : float
         The state at the step's start.
     F0, F1, F2, F3, F4, F5, F6 : float
-        The dense output's coefficients (from :func:`make_dop853_step`).
+        The dense output's coefficients (from :func:`make_dop853_step`'s ``coefficients``).
 
     Returns
     -------
