@@ -133,6 +133,8 @@ def local_threads() -> int | None:
     int or None
         ``None`` outside a Dask worker (use all of numba's threads).
     """
+    if "distributed" not in sys.modules:  # not on a Dask worker (and no import to pay for)
+        return None
     try:
         from distributed import get_worker
 

@@ -895,6 +895,7 @@ def chunk_metrics(
     t0 = time.perf_counter()
     lin = _linear_metrics(params, c0, t_lin, scenario.settle_fraction)
     t_lin_s = time.perf_counter() - t0
+    threads = chunks.local_threads()
     t0 = time.perf_counter()
     res = batch.simulate_batch(
         params,
@@ -904,7 +905,7 @@ def chunk_metrics(
         atol=atol,
         settle_fraction=scenario.settle_fraction,
         view=_view(scenario),
-        threads=chunks.local_threads(),
+        threads=threads,
     )
     t_nl_s = time.perf_counter() - t0
     nl = _nonlinear_metrics(res, c0, scenario)
