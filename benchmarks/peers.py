@@ -3,7 +3,8 @@
 The 2,000 closed loops of ``batch_sim.py`` (Eqs. 11 + 14, 20 s horizon: the default sweep
 grid's box and its corners) are integrated, with outputs at 401 times, by
 
-- ours: the batch simulator (RODAS4, numba, both cores) at the sweep's own tolerances;
+- ours: the batch simulator (DOP853 for the loops that are not stiff, RODAS4 for the rest,
+  numba, both cores) at the sweep's own tolerances;
 - numbalsoda LSODA and DOP853 (compiled Fortran/C++), called from an ``njit`` ``prange`` loop
   over a ``cfunc`` right-hand side;
 - diffrax Tsit5 (JAX on the CPU, 64-bit), ``pmap`` over both cores of ``jit(vmap)``;
@@ -241,7 +242,7 @@ def main() -> None:
         raise SystemExit("the reference's two integrations disagree: no error can be trusted")
 
     peers: dict[str, Run] = {
-        "ours (RODAS4, numba)": _ours(grid),
+        "ours (DOP853 + RODAS4, numba)": _ours(grid),
         "numbalsoda DOP853": _numbalsoda("dop853"),
         "numbalsoda LSODA": _numbalsoda("lsoda"),
         "diffrax Tsit5 (pmap x vmap)": _diffrax(),

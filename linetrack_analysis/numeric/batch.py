@@ -12,6 +12,13 @@ The method's pieces (the step, the step-size control, the dense output) are
 the small ``@njit`` functions of :mod:`.rodas`; the kernel here assembles
 them with the closed loop and the running metrics.
 
+Most loops of a grid are not stiff, and there an explicit method of high
+order takes far fewer steps: a loop whose fastest linearised pole times the
+horizon is at most ``batch.explicit_max_time_scales`` is integrated by
+DOP853 instead (:mod:`.dop853`, :func:`explicit_lanes`), with the same
+outputs; its extremes, zero crossings and settling instant are found on its
+7th-order dense output.
+
 The right-hand side, its Jacobian, the input :math:`\omega` (Eq. 14) and the
 offset :math:`y` (Eq. 4 with Eq. 3) are sympy's derivations turned into
 compiled functions by ``lambdify`` + ``numba.njit``: nothing is typed twice.
