@@ -208,3 +208,27 @@ def test_the_dense_output_joins_the_step_ends():
     assert dop853.dense(0.0, 0.8, *fa_) == 0.8 and dop853.dense(0.0, 0.6, *fb_) == 0.6
     assert math.isclose(dop853.dense(1.0, 0.8, *fa_), out[0], rel_tol=1e-15)
     assert math.isclose(dop853.dense(1.0, 0.6, *fb_), out[1], rel_tol=1e-15)
+
+
+def test_the_dense_output_inside_the_step_is_scipys():
+    """One step of the generated DOP853 against scipy's DOP853 and its Dop853DenseOutput."""
+    from scipy.integrate import DOP853
+
+    rhs, _ = batch.closed_loop_functions()
+    step, coefficients = dop853.make_dop853_step(rhs)
+    p = (0.1, 3.0, 10.0, 1.0, 1.0, 0.5)
+    y0, hstep = np.array([0.8, 0.6]), 0.3
+    solver = DOP853(
+        lambda _t, z: np.array(rhs(z[0], z[1], *p)), 0.0, y0, 10.0, first_step=hstep, rtol=1e3,
+        atol=1e3,
+    )  # fmt: skip
+    solver.step()
+    assert solver.t == hstep
+    dense_scipy = solver.dense_output()
+    fa, fb = rhs(*y0, *p)
+    out = step(*y0, fa, fb, hstep, *p)
+    F = coefficients(*y0, out[0], out[1], hstep, out[8], out[9], *p)
+    np.testing.assert_allclose(out[:2], solver.y, rtol=0, atol=1e-14)
+    for x in (0.1, 0.37, 0.8):
+        mine = [dop853.dense(x, y0[0], *F[:7]), dop853.dense(x, y0[1], *F[7:])]
+        np.testing.assert_allclose(mine, dense_scipy(x * hstep), rtol=0, atol=1e-14)

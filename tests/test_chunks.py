@@ -111,5 +111,28 @@ def test_a_bad_scheduler_exits_2_and_writes_nothing(tmp_path, grid_file, value, 
 def test_scheduler_values():
     assert chunks.parse_scheduler("local:3") == ("local", 3)
     assert chunks.parse_scheduler("10.1.2.3:8786") == ("address", "10.1.2.3:8786")
+    assert chunks.parse_scheduler("localhost:8786") == ("address", "localhost:8786")
     with pytest.raises(chunks.SchedulerError, match="local:N"):
         chunks.parse_scheduler("local:-1")
+
+
+def test_an_unreachable_scheduler_exits_2_and_writes_nothing(tmp_path, grid_file, capsys):
+    out = tmp_path / "never"
+    args = ["sweep", "--grid", str(grid_file), "--out", str(out), "--scheduler", "127.0.0.1:9"]
+    assert main(args) == 2
+    assert "cannot reach" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_the_resume_key_follows_the_defaults(tmp_path, monkeypatch):
+    from linetrack_analysis import defaults
+
+    grid = sweep.grid_from_dict(GRID)
+    folder = tmp_path / "c"
+    sweep.run_sweep(grid, paper_scenario(), chunk_folder=folder)
+    calls = []
+    real = sweep.chunk_metrics
+    monkeypatch.setattr(sweep, "chunk_metrics", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setitem(defaults.defaults, "batch.dop853_tolerance_factor", 0.02)
+    sweep.run_sweep(grid, paper_scenario(), chunk_folder=folder, resume=True)
+    assert len(calls) == 6  # another integration setting: nothing reused

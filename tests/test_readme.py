@@ -154,7 +154,8 @@ def test_the_speed_section_follows_the_reference_and_its_own_arithmetic():
         grid.axes["K3"][-1],
         grid.axes["s"][-1],
     )  # the least damped corner
-    cv, _ = simulation.reference_image_trajectories(params[ref.worst : ref.worst + 1], c0[:1], t)
+    w = slice(ref.worst, ref.worst + 1)
+    cv, _ = simulation.reference_image_trajectories(params[w], c0[w], t)
     assert "more than 1e-6 on that loop" in text
     assert np.abs(cv[0] - ref.trajectories[ref.worst]).max() > 1e-6
 

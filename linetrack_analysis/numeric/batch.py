@@ -486,6 +486,7 @@ def _kernel():
             if not (math.isfinite(err) and math.isfinite(na) and math.isfinite(nb)):
                 nrej += 1
                 hstep = rodas.NONFINITE_SHRINK * hcur
+                rejected = True
                 if hstep < rodas.MIN_STEP_RELATIVE * max(1.0, t):
                     status = _NON_FINITE
                     break
@@ -519,7 +520,8 @@ def _kernel():
                 wd = wd_new
             t = t_new
             ya, yb, fa, fb = na, nb, nfa, nfb
-            if abs(ya) > c1_limit:
+            # the domain, at the step's end and (metrics) at an extremum of c1 inside it
+            if abs(ya) > c1_limit or (not cfg.store and ext[0] > c1_limit):
                 status = _LEFT
                 break
             if cfg.fov and not in_view(ya, yb, p, cfg):

@@ -11,8 +11,10 @@ A gain sweep of Eqs. (11) + (14) is a list of independent chunks of closed loops
 Either way, with a :class:`ChunkStore` every finished chunk is written to disk as it arrives
 (atomically, one ``.npz`` per chunk, tagged with a key of everything that determines its
 result), so an interrupted sweep started again with the same inputs does only the chunks that
-are missing. The result of a chunk does not depend on where it ran: the loops are integrated
-independently, so the gathered result is the same, bit for bit, as the one in-process run.
+are missing. The loops are integrated independently, so a chunk's result does not depend on
+which other loops it ran with: on workers with the same CPU and the same installed code, the
+gathered result is the same, bit for bit, as the in-process run (numba compiles for each host's
+CPU, with fused multiply-adds, so other CPUs may differ in the last bits).
 """
 
 from __future__ import annotations
@@ -37,14 +39,18 @@ __all__ = [
     "SchedulerError",
     "connect",
     "local_threads",
+    "numba_threads",
     "parse_scheduler",
     "run_chunks",
+    "source_digest",
     "task_key",
 ]
 
 _LOCAL = re.compile(r"local:(\d+)")
 _ADDRESS = re.compile(r"(tcp|tls|inproc|ucx|ws|wss)://\S+|[A-Za-z0-9_.\-\[\]:]+:\d+")
 _KEY_FILE = "key.json"
+#: How many threads a chunk may use on a worker of a ``local:N`` cluster (set by :func:`connect`).
+_THREADS_ENV = "LINETRACK_CHUNK_THREADS"
 
 
 class SchedulerError(ValueError):
@@ -81,7 +87,7 @@ def parse_scheduler(value: str) -> tuple[str, int | str]:
         if n < 1:
             raise SchedulerError(f"--scheduler = {value!r}: local:N needs N >= 1")
         return "local", n
-    if value.startswith("local"):
+    if value == "local" or value.startswith("local:"):
         raise SchedulerError(f"--scheduler = {value!r}: write local:N with N >= 1 worker processes")
     if _ADDRESS.fullmatch(value):
         return "address", value
@@ -118,6 +124,9 @@ def connect(value: str):
         )
         client = Client(cluster)
         client._linetrack_cluster = cluster  # closed with the client
+        # the N workers share this machine's cores: each chunk gets its share of threads
+        share = str(max(1, int(numba_threads()) // int(what)))
+        client.run(os.environ.__setitem__, _THREADS_ENV, share)
         return client
     try:
         return Client(str(what), timeout="10s")
@@ -141,7 +150,23 @@ def local_threads() -> int | None:
         worker = get_worker()
     except (ImportError, ValueError):
         return None
-    return max(1, (os.cpu_count() or 1) // max(1, int(worker.state.nthreads)))
+    cores = numba_threads()
+    if os.environ.get(_THREADS_ENV, "").isdigit():  # set by connect() for local:N
+        return max(1, min(cores, int(os.environ[_THREADS_ENV])))
+    return max(1, cores // max(1, int(worker.state.nthreads)))
+
+
+def numba_threads() -> int:
+    """The threads numba may use here (its limit follows the CPU affinity; no equation).
+
+    Returns
+    -------
+    int
+        ``numba.config.NUMBA_NUM_THREADS``.
+    """
+    import numba
+
+    return int(numba.config.NUMBA_NUM_THREADS)
 
 
 def task_key(inputs: tuple[Any, ...]) -> str:
@@ -158,6 +183,22 @@ def task_key(inputs: tuple[Any, ...]) -> str:
         A SHA-256 hex digest.
     """
     return hashlib.sha256(pickle.dumps(inputs, protocol=5)).hexdigest()
+
+
+def source_digest() -> str:
+    """A digest of the package's Python source (no equation): chunks of other code are not reused.
+
+    Returns
+    -------
+    str
+        SHA-256 over every ``.py`` file of the package, in sorted order.
+    """
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
 
 
 class ChunkStore:
@@ -295,27 +336,28 @@ def run_chunks(
     n = len(arguments)
     client = connect(scheduler) if scheduler is not None else None  # before anything is written
     results: dict[int, dict[str, np.ndarray]] = {}
-    done = store.start(n, resume) if store is not None else set()
-    for i in sorted(done):
-        results[i] = store.load(i)  # type: ignore[union-attr]
-        if progress:
-            progress(i)
-    todo = [i for i in range(n) if i not in results]
-    if client is None:
-        for i in todo:
-            results[i] = task(*arguments[i])
-            if store is not None:
-                store.save(i, results[i])
+    try:
+        done = store.start(n, resume) if store is not None else set()
+        for i in sorted(done):
+            results[i] = store.load(i)  # type: ignore[union-attr]
             if progress:
                 progress(i)
-        return [results[i] for i in range(n)]
-    try:
+        todo = [i for i in range(n) if i not in results]
+        if client is None:
+            for i in todo:
+                results[i] = task(*arguments[i])
+                if store is not None:
+                    store.save(i, results[i])
+                if progress:
+                    progress(i)
+            return [results[i] for i in range(n)]
         results.update(_on_dask(client, task, arguments, todo, store))
     finally:
-        cluster = getattr(client, "_linetrack_cluster", None)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if client is not None:
+            cluster = getattr(client, "_linetrack_cluster", None)
+            client.close()
+            if cluster is not None:
+                cluster.close()
     return [results[i] for i in range(n)]
 
 

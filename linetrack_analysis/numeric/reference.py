@@ -15,9 +15,11 @@ by unrelated methods:
 * **RODAS4** (the L-stable Rosenbrock method of :mod:`.rodas`), at
   ``reference.rodas_rtol`` (1e-13).
 
-Each lands exactly on every output time (a step is shortened to reach it; the
-step-size controller goes on from its own proposal). The reference is the
-DOP853 trajectory; the largest difference between the two is the
+DOP853 lands exactly on every output time (a step is shortened to reach it;
+the step-size controller goes on from its own proposal); RODAS4's values there
+come from the cubic Hermite interpolant of its (short) steps, so their
+difference includes that interpolation error, which only makes the check
+stricter. The reference is the DOP853 trajectory; the largest difference between the two is the
 reference's own uncertainty, and :func:`tight_reference` reports it per loop
 so that a caller can require it (``reference.agreement``, 1e-9) before it
 trusts an error measured against it.

@@ -987,11 +987,11 @@ def run_sweep(
     ]
     store = None
     if chunk_folder is not None:
-        from importlib.metadata import version
+        from ..defaults import defaults
 
-        key = chunks.task_key(
-            (version("linetrack-analysis"), grid, scenario, bounds, u_params, u_c0, t_lin)
-        )
+        code = chunks.source_digest()  # the code and the defaults table, not just the version
+        table = sorted(defaults.items())
+        key = chunks.task_key((code, table, grid, scenario, bounds, u_params, u_c0, t_lin))
         store = chunks.ChunkStore(chunk_folder, key)
 
     def finished(i: int) -> None:
