@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from linetrack_analysis.defaults import get_default
 from linetrack_analysis.numeric import batch, dop853, linearization, reference, rodas, simulation
@@ -232,3 +235,67 @@ def test_the_dense_output_inside_the_step_is_scipys():
     for x in (0.1, 0.37, 0.8):
         mine = [dop853.dense(x, y0[0], *F[:7]), dop853.dense(x, y0[1], *F[7:])]
         np.testing.assert_allclose(mine, dense_scipy(x * hstep), rtol=0, atol=1e-14)
+
+
+@functools.cache
+def _dop853_step():
+    rhs, _ = batch.closed_loop_functions()
+    return dop853.make_dop853_step(rhs)
+
+
+def _accepted_dop853_step(step, p, a, b, rtol=1e-10):
+    """A step from (a, b) that DOP853's controller would accept at ``rtol`` (halving from 1)."""
+    rhs, _ = batch.closed_loop_functions()
+    fa, fb = rhs(a, b, *p)
+    h = 1.0
+    while True:
+        out = step(a, b, fa, fb, h, *p)
+        err = dop853.error_norm(*out[4:8], a, b, out[0], out[1], h, rtol, rtol / 20)
+        if err <= 1.0:
+            return h, fa, fb, out
+        h *= 0.5
+
+
+@given(
+    lk2=st.floats(math.log(0.3), math.log(300.0)),
+    lk3=st.floats(0.0, math.log(1000.0)),
+    s=st.sampled_from([0.25, 0.5, 1.0]),
+    a=st.floats(-1.5, 1.5),
+    b=st.floats(-1.5, 1.5),
+)
+@settings(max_examples=150, deadline=None)
+def test_the_rise_bound_bounds_the_dense_output_of_an_accepted_step(lk2, lk3, s, a, b):
+    """The bound that lets a DOP853 step skip its dense output is never below it."""
+    step, coefficients = _dop853_step()
+    p = (0.1, 0.1 * math.exp(lk2), 0.1 * math.exp(lk3), 1.0, 1.0, s)
+    h, _, _, out = _accepted_dop853_step(step, p, a, b)
+    F = coefficients(a, b, out[0], out[1], h, out[8], out[9], *p)
+    x = np.linspace(0.0, 1.0, 2001)
+    for y0, y1, K, coef in ((a, out[0], out[8], F[:7]), (b, out[1], out[9], F[7:])):
+        c = np.array([dop853.dense(xi, y0, *coef) for xi in x])
+        assert c.max() <= dop853.rise_bound(y0, y1, K, h, True, batch.SLOPE_SAFETY) + 1e-14
+        assert -c.min() <= dop853.rise_bound(y0, y1, K, h, False, batch.SLOPE_SAFETY) + 1e-14
+
+
+def test_the_rise_bound_is_tight_enough_to_skip_and_fails_without_the_stages():
+    """Over an extremum inside a step the bound lies above the extremum (so the test above can
+    fail: the step's ends alone are below it), and not by orders of magnitude more than the
+    rise above the ends (about 3 times for a symmetric peak with the stage rates widened by
+    half; about 9, the median, on this loop), so that later, lower extrema skip the dense output."""
+    step, coefficients = _dop853_step()
+    p = (0.1, 0.3, 10.0, 1.0, 1.0, 1.0)  # lightly damped (zeta 0.15): many extrema
+    a, b = 0.3, 0.2
+    ratios = []
+    for _ in range(400):
+        h, fa, _, out = _accepted_dop853_step(step, p, a, b, rtol=1e-10)
+        if fa * out[2] < 0 and abs(a) > 1e-6:  # an extremum inside, above the atol regime
+            F = coefficients(a, b, out[0], out[1], h, out[8], out[9], *p)
+            c = np.array([dop853.dense(xi, a, *F[:7]) for xi in np.linspace(0, 1, 2001)])
+            peak = c.max() if fa > 0 else -c.min()
+            ends = max(a, out[0]) if fa > 0 else max(-a, -out[0])
+            bound = dop853.rise_bound(a, out[0], out[8], h, fa > 0, batch.SLOPE_SAFETY)
+            assert ends < peak <= bound
+            ratios.append((bound - ends) / (peak - ends))
+        a, b = out[0], out[1]
+    assert len(ratios) >= 20
+    assert np.median(ratios) < 20

@@ -76,9 +76,15 @@ __all__ = [
 
 #: Meaning of the kernel's status codes (see :data:`.status.BATCH_CODES`).
 STATUS = dict(enumerate(BATCH_CODES))
-#: Bisections for an extremum inside a DOP853 step: the instant to 2^-30 of the step, where the
-#: value's error is of order (2^-30 h)^2 times its second derivative.
-EXTREMUM_BISECTIONS = 30
+#: Where a DOP853 step's root finder stops: the bracket's width, as a fraction of the step. An
+#: extremum's value is then off by of order (1e-12 h)^2 times its second derivative.
+ROOT_XTOL = 1e-12
+#: At most this many evaluations of the dense output per root (it takes about 6 to 12).
+ROOT_ITERATIONS = 60
+#: How much wider than its 13 stage rates a DOP853 step's rate is allowed to range, for the bound
+#: that decides whether an extremum inside the step could matter (the stages sample the step at
+#: most 0.35 of it apart; a smooth rate between them exceeds their range by far less).
+SLOPE_SAFETY = 1.5
 #: Where in each step (fractions of it) the peak of |omega| is also looked for, on the interpolant.
 OMEGA_PROBES = (0.25, 0.5, 0.75)
 #: Columns of :attr:`BatchResult.metrics`.
@@ -192,6 +198,16 @@ def _kernel():
     loop = kinematics.image_dynamics().subs(omega, law)
     omega_rate_fn = _compiled((sp.diff(law, c1) * loop[0] + sp.diff(law, c3) * loop[1],))
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
+    # Bounds that let a DOP853 step skip its dense output (see ``rise_bound``), both derived:
+    # |omega| <= |dc1/dt| and |y| <= |y(0, c3)| = y_scale |c3|.
+    omega_over_rate = sp.simplify(law / loop[0])
+    if sp.simplify(omega_over_rate + 1 / (1 + c1**2)) != 0:
+        raise AssertionError(f"omega / (dc1/dt) is {omega_over_rate}, not -1/(1 + c1^2)")
+    y_expr = geometry.lateral_offset_from_image()
+    y_at_zero = sp.simplify(y_expr.subs(c1, 0) / c3)
+    if y_at_zero.has(c1, c3) or sp.simplify(y_expr**2 * (1 + c1**2) - (y_at_zero * c3) ** 2) != 0:
+        raise AssertionError(f"y = {y_expr} is not y(0, c3) / sqrt(1 + c1^2), linear in c3")
+    y_scale_fn = _compiled((sp.Abs(y_at_zero),))
     points_fn = numba.njit(**JIT_OPTIONS)(
         sp.lambdify((c1, c3, f, h, _D), image_points_of_coefficients(), "math", cse=True)
     )
@@ -220,7 +236,7 @@ def _kernel():
         ext = (abs(ya), abs(yb), abs(yv), abs(w), 0.0, 0.0, 0.0)
         return ext, (sign(ya), sign(yb), sign(yv))
 
-    @numba.njit(**JIT_OPTIONS)
+    @numba.njit(inline="always", **JIT_OPTIONS)
     def track_extrema(ext, signs, seg, p):
         """Update peaks and zero crossings with one accepted step (between steps too)."""
         peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
@@ -350,6 +366,7 @@ def _kernel():
     dstep, dcoef = dop853.make_dop853_step(rhs_fn)
     dense = dop853.dense
     no_dense = (0.0,) * 14
+    no_stages = (0.0,) * (int(dop853.dop853_tableau()["stages"]) + 1)  # Ka: 12 stages + end
 
     @numba.njit(**JIT_OPTIONS)
     def dense_at(x, ya, yb, F):
@@ -360,60 +377,107 @@ def _kernel():
         )
 
     @numba.njit(**JIT_OPTIONS)
-    def rate_zero(ya, yb, F, comp, f_start, p):
-        """Where the rate of ``comp`` (0: c1, 1: c3, 2: omega) changes sign in the step (bisection)."""
-        lo, hi = 0.0, 1.0
-        for _ in range(EXTREMUM_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            za, zb = dense_at(mid, ya, yb, F)
-            if comp == 2:
-                (r,) = omega_rate_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
-            else:
-                ra, rb = rhs_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
-                r = ra if comp == 0 else rb
-            if r * f_start > 0:
-                lo = mid
-            else:
-                hi = mid
-        x = 0.5 * (lo + hi)
+    def probe(x, ya, yb, F, kind, p, band):
+        """The signed quantity whose zero :func:`step_root` finds, at the fraction ``x``.
+
+        ``kind`` 0, 1: the rate of c1, c3 (an extremum); 2: the rate of omega; 3: c1 (a zero
+        crossing); 4: ``max(|c1|, |c3|) - band`` (a band entry). Also the state there.
+        """
         za, zb = dense_at(x, ya, yb, F)
+        if kind <= 1:
+            ra, rb = rhs_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+            g = ra if kind == 0 else rb
+        elif kind == 2:
+            (g,) = omega_rate_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
+        elif kind == 3:
+            g = za
+        else:
+            g = max(abs(za), abs(zb)) - band
+        return g, za, zb
+
+    @numba.njit(**JIT_OPTIONS)
+    def step_root(ya, yb, F, kind, lo, glo, hi, ghi, p, band):
+        """A zero of :func:`probe` in ``[lo, hi]`` (``glo``, ``ghi`` of opposite signs).
+
+        The Illinois variant of regula falsi on the step's dense output: the bracket
+        shrinks to :data:`ROOT_XTOL` of the step in a handful of evaluations (bisection
+        needs 30 to 60). Returns the fraction and the state there.
+        """
+        x, za, zb = lo, ya, yb
+        side = 0
+        for _ in range(ROOT_ITERATIONS):
+            x = (lo * ghi - hi * glo) / (ghi - glo)
+            if not lo < x < hi:
+                x = 0.5 * (lo + hi)
+            g, za, zb = probe(x, ya, yb, F, kind, p, band)
+            if g * ghi > 0:
+                hi, ghi = x, g
+                if side == -1:
+                    glo *= 0.5
+                side = -1
+            elif g * glo > 0:
+                lo, glo = x, g
+                if side == 1:
+                    ghi *= 0.5
+                side = 1
+            else:
+                break
+            if hi - lo <= ROOT_XTOL:
+                break
         return x, za, zb
 
-    @numba.njit(**JIT_OPTIONS)
-    def value_zero(ya, yb, F):
-        """Where c1 crosses zero in the step, by bisection on the dense output; c3 there."""
-        lo, hi = 0.0, 1.0
-        for _ in range(rodas.BISECTION_ITERATIONS):
-            mid = 0.5 * (lo + hi)
-            za, _ = dense_at(mid, ya, yb, F)
-            if za * ya > 0:
-                lo = mid
-            else:
-                hi = mid
-        return dense_at(0.5 * (lo + hi), ya, yb, F)[1]
-
-    @numba.njit(**JIT_OPTIONS)
-    def track_extrema_dop(ext, signs, ya, yb, fa, fb, wd0, na, nb, nfa, nfb, wd1, F, p, band):
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def track_extrema_dop(ext, signs, ya, yb, fa, fb, wd0, na, nb, nfa, nfb, step, p, band):
         """Update peaks and zero crossings with one accepted DOP853 step.
 
         An extremum of c1, c3 or omega inside the step is where its rate changes sign
-        between the step's ends (``wd0``, ``wd1``: omega's rate), located on the dense
-        output ``F`` (computed only for such steps). Also returns the last fraction of the
-        step at which it is outside the band at an interior extremum (-1 if none), so that
-        an excursion inside one step is seen.
+        between the step's ends (``wd0``: omega's rate at the start, NaN if not computed);
+        it is located on the dense output only if :func:`.dop853.rise_bound` says it could change
+        a running peak or crossing, or leave the band in a step that ends inside it. Omega
+        and y are not evaluated at all where their bounds (``|omega| <= |dc1/dt|``,
+        ``|y| <= y_scale |c3|``) cannot beat their peaks. ``step`` is ``(h, Ka, Kb,
+        y_scale)``. Returns the extrema, the last fraction of the step at which it is
+        outside the band at an interior extremum (-1 if none) and omega's rate at the
+        step's end (NaN if not computed).
         """
+        hh, Ka, Kb, y_scale = step
         peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
         sg1, sg3, sgy = signs
+        inside = max(abs(na), abs(nb)) <= band
+        lim_band = band if inside else math.inf
+        # an extremum of c (a maximum if up) matters above this: a peak, a crossing, the band
+        up1 = fa > 0
+        lim1 = min(peak1, cross1 if sg1 == (-1.0 if up1 else 1.0) else math.inf, lim_band)
+        up3 = fb > 0
+        lim3 = min(peak3, cross3 if sg3 == (-1.0 if up3 else 1.0) else math.inf, lim_band)
+        do1 = fa * nfa < 0 and dop853.rise_bound(ya, na, Ka, hh, up1, SLOPE_SAFETY) > lim1
+        do3 = fb * nfb < 0 and dop853.rise_bound(yb, nb, Kb, hh, up3, SLOPE_SAFETY) > lim3
+        doz = ya * na < 0 and y_scale * max(
+            dop853.rise_bound(yb, nb, Kb, hh, True, SLOPE_SAFETY),
+            dop853.rise_bound(yb, nb, Kb, hh, False, SLOPE_SAFETY),
+        ) > min(peaky, crossy)
+        wd1 = math.nan
+        dow = False
+        if SLOPE_SAFETY * max(max(Ka), -min(Ka)) > peakw:  # omega may reach a new peak
+            if math.isnan(wd0):
+                (wd0,) = omega_rate_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+            (wd1,) = omega_rate_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+            (wv,) = omega_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+            peakw = max(peakw, abs(wv))
+            dow = wd0 * wd1 < 0
+        F = no_dense
+        if do1 or do3 or doz or dow:
+            F = dcoef(ya, yb, na, nb, hh, Ka, Kb, p[0], p[1], p[2], p[3], p[4], p[5])
         lo1, hi1 = min(ya, na), max(ya, na)
         lo3, hi3 = min(yb, nb), max(yb, nb)
         last_out = -1.0
-        if fa * nfa < 0:  # c1 has an extremum inside the step
-            x, v, _ = rate_zero(ya, yb, F, 0, fa, p)
+        if do1:  # c1 has an extremum inside the step that may matter
+            x, v, _ = step_root(ya, yb, F, 0, 0.0, fa, 1.0, nfa, p, band)
             lo1, hi1 = min(lo1, v), max(hi1, v)
             if abs(v) > band:
                 last_out = max(last_out, x)
-        if fb * nfb < 0:
-            x, _, v = rate_zero(ya, yb, F, 1, fb, p)
+        if do3:
+            x, _, v = step_root(ya, yb, F, 1, 0.0, fb, 1.0, nfb, p, band)
             lo3, hi3 = min(lo3, v), max(hi3, v)
             if abs(v) > band:
                 last_out = max(last_out, x)
@@ -421,33 +485,20 @@ def _kernel():
         cross3 = max(cross3, -sg3 * lo3, -sg3 * hi3)
         peak1 = max(peak1, -lo1, hi1)
         peak3 = max(peak3, -lo3, hi3)
-        (yv,) = y_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
-        peaky = max(peaky, abs(yv))
-        crossy = max(crossy, -sgy * yv)
-        if ya * na < 0:  # c1 crosses 0: y is extremal there (dy/dt = s sin(theta))
-            (ym,) = y_fn(0.0, value_zero(ya, yb, F), p[0], p[1], p[2], p[3], p[4], p[5])
+        if y_scale * abs(nb) > min(peaky, crossy):
+            (yv,) = y_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
+            peaky = max(peaky, abs(yv))
+            crossy = max(crossy, -sgy * yv)
+        if doz:  # c1 crosses 0: y is extremal there (dy/dt = s sin(theta))
+            c3z = step_root(ya, yb, F, 3, 0.0, ya, 1.0, na, p, band)[2]
+            (ym,) = y_fn(0.0, c3z, p[0], p[1], p[2], p[3], p[4], p[5])
             peaky = max(peaky, abs(ym))
             crossy = max(crossy, -sgy * ym)
-        (wv,) = omega_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
-        peakw = max(peakw, abs(wv))
-        if wd0 * wd1 < 0:  # omega has an extremum inside the step
-            _, za, zb = rate_zero(ya, yb, F, 2, wd0, p)
+        if dow:  # omega has an extremum inside the step
+            _, za, zb = step_root(ya, yb, F, 2, 0.0, wd0, 1.0, wd1, p, band)
             (wv,) = omega_fn(za, zb, p[0], p[1], p[2], p[3], p[4], p[5])
             peakw = max(peakw, abs(wv))
-        return (peak1, peak3, peaky, peakw, cross1, cross3, crossy), last_out
-
-    @numba.njit(**JIT_OPTIONS)
-    def band_entry_dop(ya, yb, F, band, start):
-        """When a DOP853 step enters the band after ``start`` (outside there), by bisection."""
-        lo, hi = start, 1.0
-        for _ in range(rodas.BISECTION_ITERATIONS):
-            mid = 0.5 * (lo + hi)
-            za, zb = dense_at(mid, ya, yb, F)
-            if max(abs(za), abs(zb)) > band:
-                lo = mid
-            else:
-                hi = mid
-        return hi
+        return (peak1, peak3, peaky, peakw, cross1, cross3, crossy), last_out, wd1
 
     @numba.njit(**JIT_OPTIONS)
     def lane_dop(p, c0, cfg, t_out, traj, met):
@@ -455,7 +506,8 @@ def _kernel():
         rtol, atol = cfg.rtol * cfg.explicit_rtol_factor, cfg.atol * cfg.explicit_rtol_factor
         ya, yb = c0[0], c0[1]
         fa, fb = rhs_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
-        (wd,) = omega_rate_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
+        wd = math.nan  # omega's rate, computed only where omega may peak
+        (y_scale,) = y_scale_fn(0.0, 0.0, p[0], p[1], p[2], p[3], p[4], p[5])
         ext, signs = start_extrema(ya, yb, p)
         band = cfg.band_fraction * max(abs(ya), abs(yb))
         hstep = rodas.initial_step(ya, yb, fa, fb, rtol, atol, cfg.t_end)
@@ -471,7 +523,8 @@ def _kernel():
             t = cfg.t_end
         outside = band > 0.0
         exit_t, exit_h, exit_a, exit_b, exit_x = -1.0, 0.0, 0.0, 0.0, 0.0
-        exit_F = no_dense
+        exit_na, exit_nb = 0.0, 0.0
+        exit_Ka, exit_Kb = no_stages, no_stages
         rejected = False
         while t < cfg.t_end * (1 - _END_RTOL):
             if nsteps >= cfg.max_steps:
@@ -504,20 +557,17 @@ def _kernel():
                     traj[iout, 0], traj[iout, 1] = dense_at((t_out[iout] - t) / hcur, ya, yb, F)
                     iout += 1
             else:
-                (wd_new,) = omega_rate_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
                 now_outside = max(abs(na), abs(nb)) > band
-                interior = fa * nfa < 0 or fb * nfb < 0 or ya * na < 0 or wd * wd_new < 0
-                F = no_dense
-                if interior or (outside and not now_outside):
-                    F = dcoef(ya, yb, na, nb, hcur, Ka, Kb, p[0], p[1], p[2], p[3], p[4], p[5])
-                ext, last_out = track_extrema_dop(
-                    ext, signs, ya, yb, fa, fb, wd, na, nb, nfa, nfb, wd_new, F, p, band
+                step_data = (hcur, Ka, Kb, y_scale)
+                ext, last_out, wd = track_extrema_dop(
+                    ext, signs, ya, yb, fa, fb, wd, na, nb, nfa, nfb, step_data, p, band
                 )
                 if not now_outside and (outside or last_out >= 0.0):
-                    exit_t, exit_h, exit_a, exit_b, exit_F = t, hcur, ya, yb, F
+                    # the last entry's step: its dense output is computed once, at the end
+                    exit_t, exit_h, exit_a, exit_b = t, hcur, ya, yb
+                    exit_na, exit_nb, exit_Ka, exit_Kb = na, nb, Ka, Kb
                     exit_x = max(0.0, last_out)
                 outside = now_outside
-                wd = wd_new
             t = t_new
             ya, yb, fa, fb = na, nb, nfa, nfb
             # the domain, at the step's end and (metrics) at an extremum of c1 inside it
@@ -537,7 +587,15 @@ def _kernel():
             if band == 0.0 or (not outside and exit_t < 0.0):
                 settle = 0.0
             elif not outside:
-                settle = exit_t + band_entry_dop(exit_a, exit_b, exit_F, band, exit_x) * exit_h
+                exit_F = dcoef(
+                    exit_a, exit_b, exit_na, exit_nb, exit_h, exit_Ka, exit_Kb,
+                    p[0], p[1], p[2], p[3], p[4], p[5],
+                )  # fmt: skip
+                za, zb = dense_at(exit_x, exit_a, exit_b, exit_F)
+                g_out = max(abs(za), abs(zb)) - band  # > 0: outside at exit_x
+                g_in = max(abs(exit_na), abs(exit_nb)) - band  # <= 0: inside at the end
+                x = step_root(exit_a, exit_b, exit_F, 4, exit_x, g_out, 1.0, g_in, p, band)[0]
+                settle = exit_t + x * exit_h
         met[_I_STATUS] = status
         met[_I_NSTEPS] = nsteps
         met[_I_NREJECT] = nrej

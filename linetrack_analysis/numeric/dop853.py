@@ -37,6 +37,7 @@ __all__ = [
     "error_norm",
     "make_dop853_step",
     "rejected_step_ratio",
+    "rise_bound",
 ]
 
 #: Safety factor of the step-size controller (as in ``dop853.f``).
@@ -141,8 +142,9 @@ def make_dop853_step(rhs):
     lines.append(f"    return {', '.join(f'F{c}{i}' for c in 'ab' for i in range(7))}")
     namespace = {"rhs": rhs}
     exec(compile("\n".join(lines), "<dop853 step>", "exec"), namespace)  # our own generated source
-    jit = numba.njit(**JIT_OPTIONS)
-    return jit(namespace["step"]), jit(namespace["coefficients"])
+    # the step is inlined into its caller (numba IR): no 26-float tuple crosses a call
+    step = numba.njit(inline="always", **JIT_OPTIONS)(namespace["step"])
+    return step, numba.njit(**JIT_OPTIONS)(namespace["coefficients"])
 
 
 @numba.njit(**JIT_OPTIONS)
@@ -256,3 +258,51 @@ def rejected_step_ratio(err):
     0.2
     """
     return max(FAC_MIN, SAFETY * err**ERROR_EXPONENT)
+
+
+@numba.njit(inline="always", **JIT_OPTIONS)
+def rise_bound(y0, y1, K, h, up, safety):
+    """An upper bound of ``c`` (``up``) or of ``-c`` over one DOP853 step of Eqs. (11) + (14).
+
+    The rate inside the step is taken to lie within the range of its 13 stage rates ``K``
+    (12 stages and the rate at the end), widened by the factor ``safety``: then
+    ``c(t) <= y0 + a t`` and ``c(t) <= y1 + b (h - t)``, with ``a`` the largest rising and
+    ``b`` the largest falling rate, and the bound is where the two lines meet. The batch
+    simulator uses it to skip a step's dense output where no extremum inside the step could
+    change a running peak, a crossing or the settling band. It bounds the dense output of an
+    accepted step down to the step's absolute tolerance: where the state is itself of the order
+    of ``atol``, the dense output is noise of that size, and so are the extrema it would add.
+
+    Parameters
+    ----------
+    y0, y1 : float
+        The component at the step's start and end.
+    K : tuple of float
+        Its 13 stage rates (``Ka`` or ``Kb`` of :func:`make_dop853_step`'s step).
+    h : float
+        The step size.
+    up : bool
+        Bound ``c`` (True) or ``-c`` (False).
+    safety : float
+        The widening of the stage rates' range, at least 1.
+
+    Returns
+    -------
+    float
+        At least ``max(y0, y1)`` (of ``-y0``, ``-y1`` if not ``up``).
+
+    Examples
+    --------
+    >>> K = (1.0,) * 6 + (-1.0,) * 7  # rising then falling at unit rate
+    >>> float(rise_bound(0.0, 0.0, K, 2.0, True, 1.0))  # a tent: at most 1 at the middle
+    1.0
+    """
+    kmax, kmin = max(K), min(K)
+    if not up:
+        y0, y1, kmax, kmin = -y0, -y1, -kmin, -kmax
+    a = safety * max(kmax, 0.0)
+    b = safety * max(-kmin, 0.0)
+    if a + b == 0.0:
+        return max(y0, y1)
+    tm = min(h, max(0.0, (y1 - y0 + b * h) / (a + b)))
+    return max(y0 + a * tm, y1, y0)

@@ -398,7 +398,7 @@ def make_rodas4_step(rhs, jac):
     te = tab["m"] - tab["m_hat"]
     stages = ta.shape[0]
 
-    @numba.njit(**JIT_OPTIONS)
+    @numba.njit(inline="always", **JIT_OPTIONS)
     def step(ya, yb, fa, fb, p, h, ua, ub):
         p0, p1, p2, p3, p4, p5 = p[0], p[1], p[2], p[3], p[4], p[5]
         j00, j01, j10, j11 = jac(ya, yb, p0, p1, p2, p3, p4, p5)
