@@ -48,6 +48,21 @@ def _loops(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return params, c0
 
 
+def _grid_loops(copies: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The default sweep grid's own loops (every point under every initial pose), ``copies`` times."""
+    sc = paper_scenario()
+    grid = sweep.default_grid()
+    pts = np.array(list(itertools.product(*(grid.axes[a] for a in sweep.AXES))))
+    c0s = np.array(sweep._c0_list(grid, sc))
+    n = len(pts)
+    params = np.column_stack(
+        [pts[:, 0], pts[:, 1], pts[:, 2], np.full(n, sc.f), np.full(n, sc.h), pts[:, 3]]
+    )
+    params = np.repeat(params, len(c0s), axis=0)
+    c0 = np.tile(c0s, (n, 1))
+    return np.tile(params, (copies, 1)), np.tile(c0, (copies, 1))
+
+
 def main() -> None:
     n = 2000
     horizon = 20.0

@@ -33,7 +33,6 @@ import os
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 
-import itertools
 import statistics
 import time
 from collections.abc import Callable
@@ -41,7 +40,7 @@ from collections.abc import Callable
 import numba
 import numpy as np
 import sympy as sp
-from batch_sim import _loops
+from batch_sim import _grid_loops, _loops
 
 from linetrack_analysis.numeric import batch, reference, sweep
 from linetrack_analysis.numeric.scenario import paper_scenario
@@ -307,23 +306,12 @@ def main() -> None:
     if fastest in big_med:
         ratios.append(big_med[fastest] / big_med[ours_name])
 
-    pts = np.array(list(itertools.product(*(grid.axes[a] for a in sweep.AXES))))
-    c0s = np.array(sweep._c0_list(grid, sc))
-    n_pts = len(pts)
-    g_params = np.column_stack(
-        [pts[:, 0], pts[:, 1], pts[:, 2], np.full(n_pts, sc.f), np.full(n_pts, sc.h), pts[:, 3]]
-    )
-    g_params = np.repeat(g_params, len(c0s), axis=0)
-    g_c0 = np.tile(c0s, (n_pts, 1))
-    reps = -(-N_BIG // len(g_params))
-    g_params, g_c0 = np.tile(g_params, (reps, 1)), np.tile(g_c0, (reps, 1))
+    one_grid = len(_grid_loops()[0])
+    g_params, g_c0 = _grid_loops(-(-N_BIG // one_grid))
     grid_sec = statistics.median(
         _timed(lambda: ours_big(g_params, g_c0))[0] for _ in range(REPEATS)
     )
-    print(
-        f"\ndefault grid: {n_pts} points x {len(c0s)} poses, tiled to {len(g_params)} loops: "
-        f"{grid_sec:.2f} s"
-    )
+    print(f"\ndefault grid: {one_grid} loops, tiled to {len(g_params)} loops: {grid_sec:.2f} s")
     one = min(20_000, len(g_params))
     core_sec = statistics.median(
         _timed(

@@ -277,7 +277,7 @@ def test_the_rise_bound_bounds_the_dense_output_of_an_accepted_step(lk2, lk3, s,
         assert -c.min() <= dop853.rise_bound(y0, y1, K, h, False, batch.SLOPE_SAFETY) + 1e-14
 
 
-def test_the_rise_bound_is_tight_enough_to_skip_and_fails_without_the_stages():
+def test_the_rise_bound_lies_above_interior_extrema_and_not_far_above():
     """Over an extremum inside a step the bound lies above the extremum (so the test above can
     fail: the step's ends alone are below it), and not by orders of magnitude more than the
     rise above the ends (about 3 times for a symmetric peak with the stage rates widened by
@@ -299,3 +299,26 @@ def test_the_rise_bound_is_tight_enough_to_skip_and_fails_without_the_stages():
         a, b = out[0], out[1]
     assert len(ratios) >= 20
     assert np.median(ratios) < 20
+
+
+def test_skipping_the_dense_output_changes_no_metric(monkeypatch):
+    """The bounds only skip work: every metric equals the one found with the dense output at
+    every sign change and omega and y at every step, on loops that settle, that do not, that
+    start on either side, at the sweep's tolerance and a loose one."""
+    rng = np.random.default_rng(11)
+    n = 300
+    lo, hi = np.log([0.3, 1.0, 0.25]), np.log([300.0, 1000.0, 1.0])
+    k2, k3, s = np.exp(rng.uniform(lo, hi, size=(n, 3))).T
+    params = np.column_stack([np.full(n, 0.1), 0.1 * k2, 0.1 * k3, np.ones(n), np.ones(n), s])
+    c0 = rng.uniform(-0.9, 0.9, size=(n, 2))
+    explicit = batch.explicit_lanes(params, 20.0)
+    params, c0 = params[explicit], c0[explicit]
+    for rtol in (1e-8, 1e-5):
+        kw = dict(rtol=rtol, atol=rtol / 20, method="dop853")
+        skipping = batch.simulate_batch(params, c0, 20.0, **kw).metrics
+        monkeypatch.setattr(batch, "DENSE_EVERYWHERE", True)
+        everywhere = batch.simulate_batch(params, c0, 20.0, **kw).metrics
+        monkeypatch.setattr(batch, "DENSE_EVERYWHERE", False)
+        assert np.array_equal(skipping, everywhere, equal_nan=True)
+        settled = np.isfinite(skipping[:, list(batch.METRIC_COLUMNS).index("settling_time")])
+        assert 0 < settled.sum() < len(params)  # both kinds are in the sample

@@ -81,6 +81,10 @@ STATUS = dict(enumerate(BATCH_CODES))
 ROOT_XTOL = 1e-12
 #: At most this many evaluations of the dense output per root (it takes about 6 to 12).
 ROOT_ITERATIONS = 60
+#: Compute a DOP853 step's dense output wherever a rate changes sign in it, and omega and y at
+#: every step: no skipping by the bounds. Off; the tests turn it on to show that the skipping
+#: changes no metric.
+DENSE_EVERYWHERE = False
 #: How much wider than its 13 stage rates a DOP853 step's rate is allowed to range, for the bound
 #: that decides whether an extremum inside the step could matter (the stages sample the step at
 #: most 0.35 of it apart; a smooth rate between them exceeds their range by far less).
@@ -123,6 +127,7 @@ IntegrationSettings = collections.namedtuple(
     [
         "t_end", "rtol", "atol", "band_fraction", "max_steps", "store",
         "fov", "u_min", "u_max", "v_min", "v_max", "spacing", "explicit_rtol_factor",
+        "dense_everywhere",
     ],
 )  # fmt: skip
 #: No image rectangle: ``(u_min, u_max, v_min, v_max, spacing)``, unused then.
@@ -397,7 +402,7 @@ def _kernel():
 
     @numba.njit(**JIT_OPTIONS)
     def step_root(ya, yb, F, kind, lo, glo, hi, ghi, p, band):
-        """A zero of :func:`probe` in ``[lo, hi]`` (``glo``, ``ghi`` of opposite signs).
+        """A zero of :func:`probe` in ``[lo, hi]`` (``glo`` nonzero, ``ghi`` of the other sign or 0).
 
         The Illinois variant of regula falsi on the step's dense output: the bracket
         shrinks to :data:`ROOT_XTOL` of the step in a handful of evaluations (bisection
@@ -410,18 +415,18 @@ def _kernel():
             if not lo < x < hi:
                 x = 0.5 * (lo + hi)
             g, za, zb = probe(x, ya, yb, F, kind, p, band)
-            if g * ghi > 0:
-                hi, ghi = x, g
-                if side == -1:
-                    glo *= 0.5
-                side = -1
-            elif g * glo > 0:
+            if g * glo > 0:  # on lo's side (classified by glo, which is never 0: ghi may be)
                 lo, glo = x, g
                 if side == 1:
                     ghi *= 0.5
                 side = 1
-            else:
+            elif g == 0.0:
                 break
+            else:
+                hi, ghi = x, g
+                if side == -1:
+                    glo *= 0.5
+                side = -1
             if hi - lo <= ROOT_XTOL:
                 break
         return x, za, zb
@@ -436,11 +441,11 @@ def _kernel():
         a running peak or crossing, or leave the band in a step that ends inside it. Omega
         and y are not evaluated at all where their bounds (``|omega| <= |dc1/dt|``,
         ``|y| <= y_scale |c3|``) cannot beat their peaks. ``step`` is ``(h, Ka, Kb,
-        y_scale)``. Returns the extrema, the last fraction of the step at which it is
+        y_scale, every)``, ``every`` to skip nothing (:data:`DENSE_EVERYWHERE`). Returns the extrema, the last fraction of the step at which it is
         outside the band at an interior extremum (-1 if none) and omega's rate at the
         step's end (NaN if not computed).
         """
-        hh, Ka, Kb, y_scale = step
+        hh, Ka, Kb, y_scale, every = step
         peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
         sg1, sg3, sgy = signs
         inside = max(abs(na), abs(nb)) <= band
@@ -450,15 +455,24 @@ def _kernel():
         lim1 = min(peak1, cross1 if sg1 == (-1.0 if up1 else 1.0) else math.inf, lim_band)
         up3 = fb > 0
         lim3 = min(peak3, cross3 if sg3 == (-1.0 if up3 else 1.0) else math.inf, lim_band)
-        do1 = fa * nfa < 0 and dop853.rise_bound(ya, na, Ka, hh, up1, SLOPE_SAFETY) > lim1
-        do3 = fb * nfb < 0 and dop853.rise_bound(yb, nb, Kb, hh, up3, SLOPE_SAFETY) > lim3
-        doz = ya * na < 0 and y_scale * max(
-            dop853.rise_bound(yb, nb, Kb, hh, True, SLOPE_SAFETY),
-            dop853.rise_bound(yb, nb, Kb, hh, False, SLOPE_SAFETY),
-        ) > min(peaky, crossy)
+        do1 = fa * nfa < 0 and (
+            every or dop853.rise_bound(ya, na, Ka, hh, up1, SLOPE_SAFETY) > lim1
+        )
+        do3 = fb * nfb < 0 and (
+            every or dop853.rise_bound(yb, nb, Kb, hh, up3, SLOPE_SAFETY) > lim3
+        )
+        doz = ya * na < 0 and (
+            every
+            or y_scale
+            * max(
+                dop853.rise_bound(yb, nb, Kb, hh, True, SLOPE_SAFETY),
+                dop853.rise_bound(yb, nb, Kb, hh, False, SLOPE_SAFETY),
+            )
+            > min(peaky, crossy)
+        )
         wd1 = math.nan
         dow = False
-        if SLOPE_SAFETY * max(max(Ka), -min(Ka)) > peakw:  # omega may reach a new peak
+        if every or SLOPE_SAFETY * max(max(Ka), -min(Ka)) > peakw:  # omega may reach a new peak
             if math.isnan(wd0):
                 (wd0,) = omega_rate_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
             (wd1,) = omega_rate_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
@@ -485,7 +499,7 @@ def _kernel():
         cross3 = max(cross3, -sg3 * lo3, -sg3 * hi3)
         peak1 = max(peak1, -lo1, hi1)
         peak3 = max(peak3, -lo3, hi3)
-        if y_scale * abs(nb) > min(peaky, crossy):
+        if every or y_scale * abs(nb) > min(peaky, crossy):
             (yv,) = y_fn(na, nb, p[0], p[1], p[2], p[3], p[4], p[5])
             peaky = max(peaky, abs(yv))
             crossy = max(crossy, -sgy * yv)
@@ -558,7 +572,7 @@ def _kernel():
                     iout += 1
             else:
                 now_outside = max(abs(na), abs(nb)) > band
-                step_data = (hcur, Ka, Kb, y_scale)
+                step_data = (hcur, Ka, Kb, y_scale, cfg.dense_everywhere)
                 ext, last_out, wd = track_extrema_dop(
                     ext, signs, ya, yb, fa, fb, wd, na, nb, nfa, nfb, step_data, p, band
                 )
@@ -797,6 +811,7 @@ def simulate_batch(
         store=store,
         fov=view is not None,
         explicit_rtol_factor=float(get_default("batch.dop853_tolerance_factor")),
+        dense_everywhere=bool(DENSE_EVERYWHERE),
         **dict(
             zip(
                 ("u_min", "u_max", "v_min", "v_max", "spacing"),

@@ -264,14 +264,15 @@ def rejected_step_ratio(err):
 def rise_bound(y0, y1, K, h, up, safety):
     """An upper bound of ``c`` (``up``) or of ``-c`` over one DOP853 step of Eqs. (11) + (14).
 
-    The rate inside the step is taken to lie within the range of its 13 stage rates ``K``
-    (12 stages and the rate at the end), widened by the factor ``safety``: then
-    ``c(t) <= y0 + a t`` and ``c(t) <= y1 + b (h - t)``, with ``a`` the largest rising and
-    ``b`` the largest falling rate, and the bound is where the two lines meet. The batch
-    simulator uses it to skip a step's dense output where no extremum inside the step could
-    change a running peak, a crossing or the settling band. It bounds the dense output of an
-    accepted step down to the step's absolute tolerance: where the state is itself of the order
-    of ``atol``, the dense output is noise of that size, and so are the extrema it would add.
+    The rate inside the step is taken to lie in ``[safety min(K, 0), safety max(K, 0)]``, with
+    ``K`` its 13 stage rates (12 stages and the rate at the end): then ``c(t) <= y0 + a t`` and
+    ``c(t) <= y1 + b (h - t)``, with ``a`` the largest rising and ``b`` the largest falling
+    rate, and the bound is where the two lines meet. The batch simulator uses it to skip a
+    step's dense output where no extremum inside the step could change a running peak, a
+    crossing or the settling band. It holds for the dense output of accepted steps away from
+    zero (a Hypothesis test); where the state is within about 1e3 ``atol`` of zero the dense
+    output is noise of some tens of ``atol``, which may exceed the bound by as much, and so
+    would the extrema it adds there.
 
     Parameters
     ----------
