@@ -166,12 +166,59 @@ def test_the_speed_section_follows_the_reference_and_its_own_arithmetic():
         assert float(err) <= 1e-6
         assert abs(float(wall) / ours - float(ratio)) <= 0.01 * float(ratio) + 0.005
     m = re.search(
-        r"([\d.]+) times\s+faster than ours.*?\(([\d,]+) against ([\d,]+) loops/s\)", text, re.S
+        r"([\d.]+) times as fast as\s+numbalsoda.*?\(([\d,]+) against ([\d,]+) loops/s\)",
+        text,
+        re.S,
     )
     assert m and abs(int(m[2].replace(",", "")) / int(m[3].replace(",", "")) - float(m[1])) < 0.01
+    # the ceiling: under the goal, above what is measured, and no gain from two lanes per body
+    ceil = re.search(
+        r"([\d,]+) loops/s on the default grid, ([\d,]+) on the 2,000 benchmark loops,\s+"
+        r"against ([\d,]+) and ([\d,]+) measured",
+        text,
+    )
+    grid_ceiling, bench_ceiling, grid_now, bench_now = (
+        int(g.replace(",", "")) for g in ceil.groups()
+    )
+    assert grid_now < grid_ceiling < 100_000 and bench_now < bench_ceiling
+    assert "stays under 100,000 loops/s" in text
+    bare = re.search(
+        r"(\d+) ns for DOP853 and (\d+) ns for RODAS4.*?take (\d+) and (\d+) ns", text, re.S
+    )
+    alone, paired = (int(bare[1]), int(bare[2])), (int(bare[3]), int(bare[4]))
+    assert all(p > 0.9 * a for a, p in zip(alone, paired, strict=True))  # "gives nothing"
 
     rate = int(re.search(r"measured ([\d,]+) loops/s per core", text)[1].replace(",", ""))
     assert f"1e8 / (32 x 2 x {rate:,}) = {1e8 / (32 * 2 * rate):.0f} s" in text
     assert f"and {1e8 / (32 * 32 * rate):.0f} s on 32 nodes of\n  32 cores" in text
     gib = sweep._memory_mb(10**8, int(grid.chunk)) / 1024
     assert f"need about {gib:.0f} GiB of results" in text
+
+
+def test_the_ceilings_step_counts_are_the_benchmarks():
+    """The steps per loop quoted for the ceiling (at the sweep's tolerance and with the best
+    method and tolerance per loop) are recomputed with ``benchmarks/ceiling.py``'s own code."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import ceiling
+    from batch_sim import _grid_loops
+
+    from linetrack_analysis.numeric import batch, reference, sweep
+    from linetrack_analysis.numeric.scenario import paper_scenario
+
+    text = _section("Speed, the peers, and sweeps past one machine")
+    m = re.search(
+        r"(\d+) per loop\s+on the default grid at the sweep's tolerance, (\d+) with", text
+    )
+    assert m
+    grid, sc = sweep.default_grid(), paper_scenario()
+    kw = {"settle_fraction": sc.settle_fraction, "view": sweep._view(sc)}
+    params, c0 = _grid_loops()
+    t = np.linspace(0.0, ceiling.HORIZON, 401)
+    ref = reference.tight_reference(params, c0, t)
+    now = batch.simulate_batch(params, c0, ceiling.HORIZON, rtol=grid.rtol, atol=grid.atol, **kw)
+    steps = now.column("nsteps") + now.column("nreject")
+    best = ceiling._oracle(params, c0, t, ref, kw)
+    assert int(m[1]) == round(steps.mean())
+    assert int(m[2]) == round(best.min(axis=0).mean())
