@@ -243,8 +243,12 @@ def _dop853_step():
     return dop853.make_dop853_step(rhs)
 
 
+ATOL_OF_THE_STEP = 1e-10 / 20
+
+
 def _accepted_dop853_step(step, p, a, b, rtol=1e-10):
-    """A step from (a, b) that DOP853's controller would accept at ``rtol`` (halving from 1)."""
+    """A step from (a, b) that DOP853's controller would accept at ``rtol``, ``atol = rtol / 20``
+    (halving from 1)."""
     rhs, _ = batch.closed_loop_functions()
     fa, fb = rhs(a, b, *p)
     h = 1.0
@@ -260,12 +264,14 @@ def _accepted_dop853_step(step, p, a, b, rtol=1e-10):
     lk2=st.floats(math.log(0.3), math.log(300.0)),
     lk3=st.floats(0.0, math.log(1000.0)),
     s=st.sampled_from([0.25, 0.5, 1.0]),
-    a=st.floats(-1.5, 1.5),
-    b=st.floats(-1.5, 1.5),
+    a=st.floats(-1.5, 1.5) | st.floats(-1e-6, 1e-6),
+    b=st.floats(-1.5, 1.5) | st.floats(-1e-6, 1e-6),
 )
 @settings(max_examples=150, deadline=None)
 def test_the_rise_bound_bounds_the_dense_output_of_an_accepted_step(lk2, lk3, s, a, b):
-    """The bound that lets a DOP853 step skip its dense output is never below it."""
+    """The bound that lets a DOP853 step skip its dense output is never below it where the state
+    is above 1e5 atol; nearer zero, the dense output's own noise (at most the state's size) may
+    exceed it (as its docstring says). The states are drawn near zero too."""
     step, coefficients = _dop853_step()
     p = (0.1, 0.1 * math.exp(lk2), 0.1 * math.exp(lk3), 1.0, 1.0, s)
     h, _, _, out = _accepted_dop853_step(step, p, a, b)
@@ -273,8 +279,10 @@ def test_the_rise_bound_bounds_the_dense_output_of_an_accepted_step(lk2, lk3, s,
     x = np.linspace(0.0, 1.0, 2001)
     for y0, y1, K, coef in ((a, out[0], out[8], F[:7]), (b, out[1], out[9], F[7:])):
         c = np.array([dop853.dense(xi, y0, *coef) for xi in x])
-        assert c.max() <= dop853.rise_bound(y0, y1, K, h, True, batch.SLOPE_SAFETY) + 1e-14
-        assert -c.min() <= dop853.rise_bound(y0, y1, K, h, False, batch.SLOPE_SAFETY) + 1e-14
+        size = np.abs(c).max()
+        noise = 1e-14 if size >= 1e5 * ATOL_OF_THE_STEP else size
+        assert c.max() <= dop853.rise_bound(y0, y1, K, h, True, batch.SLOPE_SAFETY) + noise
+        assert -c.min() <= dop853.rise_bound(y0, y1, K, h, False, batch.SLOPE_SAFETY) + noise
 
 
 def test_the_rise_bound_lies_above_interior_extrema_and_not_far_above():

@@ -269,10 +269,11 @@ def rise_bound(y0, y1, K, h, up, safety):
     ``c(t) <= y1 + b (h - t)``, with ``a`` the largest rising and ``b`` the largest falling
     rate, and the bound is where the two lines meet. The batch simulator uses it to skip a
     step's dense output where no extremum inside the step could change a running peak, a
-    crossing or the settling band. It holds for the dense output of accepted steps away from
-    zero (a Hypothesis test); where the state is within about 1e3 ``atol`` of zero the dense
-    output is noise of some tens of ``atol``, which may exceed the bound by as much, and so
-    would the extrema it adds there.
+    crossing or the settling band. It holds for the dense output of accepted steps where the
+    state is above about 1e5 ``atol`` (5e-7 at the sweep's DOP853 tolerances; a Hypothesis
+    test). Nearer zero the steps are sized by stability rather than accuracy, and the dense
+    output, off by up to the state's own size there, may exceed the bound by as much: the
+    extrema it would add are noise below that size.
 
     Parameters
     ----------
