@@ -87,7 +87,7 @@ ROOT_ITERATIONS = 60
 DENSE_EVERYWHERE = False
 #: How much wider than its 13 stage rates a DOP853 step's rate is allowed to range, for the bound
 #: that decides whether an extremum inside the step could matter (the stages sample the step at
-#: most 0.35 of it apart; a smooth rate between them exceeds their range by far less).
+#: most 0.27 of it apart; a smooth rate between them exceeds their range by far less).
 SLOPE_SAFETY = 1.5
 #: Where in each step (fractions of it) the peak of |omega| is also looked for, on the interpolant.
 OMEGA_PROBES = (0.25, 0.5, 0.75)
