@@ -167,6 +167,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _print_summary(summary)
         for path in paths:
             print(f"wrote {path}")
+    _warn_unsettled(summary)  # on stderr in both modes: stdout stays the results
     return 0
 
 
@@ -240,6 +241,11 @@ def _print_summary(summary) -> None:
     )
     print(f"image and world models agree to {summary.image_world_max_diff:.2e}")
     print("peaks and overshoots: relative to the line, over the output samples")
+
+
+def _warn_unsettled(summary) -> None:
+    """On stderr, whatever the mode: a run that did not converge, or did not settle in its record."""
+    fin = summary.final
     if summary.outcome != "converged" or summary.settling_time is None:
         what = (
             f"did not converge ({summary.outcome})"
@@ -266,6 +272,14 @@ def _scheduler_error() -> type[Exception]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    if args.scheduler is not None:  # refused in a second, before the numeric stack is imported
+        from .numeric import chunks
+
+        try:
+            chunks.parse_scheduler(args.scheduler)
+            chunks.probe(args.scheduler)
+        except chunks.SchedulerError as exc:
+            raise InputError(str(exc)) from None
     from tqdm import tqdm
 
     from .numeric import sweep
@@ -276,13 +290,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sweep.check_grid(grid, scenario)
     except sweep.GridError as exc:
         raise InputError(f"grid: {exc}") from None
-    if args.scheduler is not None:
-        from .numeric import chunks
-
-        try:
-            chunks.parse_scheduler(args.scheduler)
-        except chunks.SchedulerError as exc:
-            raise InputError(str(exc)) from None
     out = _out_dir(args.out)
     est = sweep.estimate(grid)
     print(
@@ -299,6 +306,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         scheduler=args.scheduler,
         chunk_folder=folder,
         resume=args.resume,
+        notice=lambda message: print(f"linetrack: warning: {message}", file=sys.stderr),
     )
     try:
         if args.scheduler:  # Dask's progress bar shows the chunks

@@ -136,3 +136,123 @@ def test_the_resume_key_follows_the_defaults(tmp_path, monkeypatch):
     monkeypatch.setitem(defaults.defaults, "batch.dop853_tolerance_factor", 0.02)
     sweep.run_sweep(grid, paper_scenario(), chunk_folder=folder, resume=True)
     assert len(calls) == 6  # another integration setting: nothing reused
+
+
+def _damage(path, how: str, other) -> None:
+    """Damage a saved chunk the ways a crash, a full disk or a copied folder can."""
+    import zipfile
+
+    data = path.read_bytes()
+    if how == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif how == "empty_file":
+        path.write_bytes(b"")
+    elif how == "empty_zip":
+        with zipfile.ZipFile(path, "w"):
+            pass
+    elif how == "foreign":  # a valid chunk of another sweep (another key)
+        path.write_bytes(other.read_bytes())
+    elif how == "untagged":  # a valid npz of the old format, no key or digest
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files if not k.startswith("__chunk_")}
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+    elif how == "altered":  # the same arrays, one number changed, the tags kept
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        arrays["settling_time"] = arrays["settling_time"] + 1.0
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+    else:
+        raise AssertionError(how)
+
+
+DAMAGES = ["truncated", "empty_file", "empty_zip", "foreign", "untagged", "altered"]
+
+
+@pytest.fixture(scope="module")
+def foreign_chunk(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("foreign") / "c"
+    other = sweep.grid_from_dict({**GRID, "K1": {"values": [0.2]}})
+    sweep.run_sweep(other, paper_scenario(), chunk_folder=folder)
+    return folder / "chunk-00002.npz"
+
+
+@pytest.mark.parametrize("how", DAMAGES)
+def test_a_damaged_chunk_is_reported_and_computed_again(
+    tmp_path, grid_file, in_process, foreign_chunk, monkeypatch, capsys, how
+):
+    out = tmp_path / "run"
+    real = sweep.chunk_metrics
+    calls = []
+
+    def interrupted(*args):
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(sweep, "chunk_metrics", interrupted)
+    assert main(["sweep", "--grid", str(grid_file), "--out", str(out)]) == 130
+    _damage(out / SWEEP_CHUNKS / "chunk-00002.npz", how, foreign_chunk)
+    capsys.readouterr()
+    calls.clear()
+    monkeypatch.setattr(sweep, "chunk_metrics", lambda *a: calls.append(1) or real(*a))
+    assert main(["sweep", "--grid", str(grid_file), "--out", str(out), "--resume"]) == 0
+    err = capsys.readouterr().err
+    notices = [line for line in err.splitlines() if "chunk-00002.npz" in line]
+    assert len(notices) == 1 and "computing it again" in notices[0], err  # one line
+    assert "Traceback" not in err
+    assert len(calls) == 3  # the damaged one and the two never saved
+    assert (out / "sweep.csv").read_bytes() == in_process
+
+
+def test_the_store_names_why_a_chunk_is_refused(tmp_path, foreign_chunk):
+    store = chunks.ChunkStore(tmp_path, "k")
+    store.start(1, resume=False)
+    store.save(0, {"a": np.arange(3.0), "b": np.array(["x", "yz"])})
+    assert set(store.load(0)) == {"a", "b"}
+    for how, why in [
+        ("altered_a", "digest"),
+        ("empty_file", "unreadable"),
+        ("foreign", "another sweep"),
+    ]:
+        store.save(0, {"a": np.arange(3.0), "b": np.array(["x", "yz"])})
+        path = tmp_path / "chunk-00000.npz"
+        if how == "altered_a":
+            with np.load(path) as z:
+                arrays = {k: z[k] for k in z.files}
+            arrays["a"][1] = 7.0
+            with open(path, "wb") as fh:
+                np.savez(fh, **arrays)
+        else:
+            _damage(path, how, foreign_chunk)
+        with pytest.raises(chunks.DamagedChunk, match=why):
+            store.load(0)
+
+
+def test_the_scheduler_is_reached_before_anything_is_compiled(tmp_path, monkeypatch):
+    from linetrack_analysis.numeric import batch
+
+    def never(*args, **kwargs):
+        raise AssertionError("compiled before the scheduler was tried")
+
+    monkeypatch.setattr(batch, "simulate_batch", never)
+    with pytest.raises(chunks.SchedulerError, match="cannot reach"):
+        sweep.run_sweep(sweep.grid_from_dict(GRID), paper_scenario(), scheduler="127.0.0.1:9")
+
+
+@pytest.mark.parametrize("value", ["tcp://127.0.0.1:9", "local:abc"])
+def test_a_refused_scheduler_is_refused_before_the_files_are_read(
+    tmp_path, grid_file, monkeypatch, capsys, value
+):
+    from linetrack_analysis.numeric import scenario
+
+    def never(*args, **kwargs):
+        raise AssertionError("the scenario was read before the scheduler was checked")
+
+    monkeypatch.setattr(scenario, "load_scenario", never)
+    out = tmp_path / "never"
+    assert main(["sweep", "--grid", str(grid_file), "--out", str(out), "--scheduler", value]) == 2
+    assert repr(value) in capsys.readouterr().err
+    assert not out.exists()

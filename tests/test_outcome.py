@@ -93,6 +93,16 @@ def test_the_robot_that_drove_away_is_not_converged(tmp_path, capsys):
     assert summary["converged"] is False and summary["settling_time"] is None
 
 
+def test_the_warning_reaches_stderr_in_json_mode_too(tmp_path, capsys):
+    path = tmp_path / "away.toml"
+    path.write_text("[initial]\ny = -3.0\ntheta = -1.5\n")
+    args = ["simulate", "--scenario", str(path), "--out", str(tmp_path / "out"), "--json"]
+    assert main(args) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["converged"] is False  # stdout is pure JSON
+    assert "warning: the loop did not" in err and "12.7 m from the line" in err
+
+
 def test_a_rotated_line_reports_the_pose_relative_to_it():
     base = simulation.simulate(SC).summary()
     turned = scenario_from_dict(

@@ -36,11 +36,14 @@ import numpy as np
 
 __all__ = [
     "ChunkStore",
+    "DamagedChunk",
     "SchedulerError",
+    "cluster",
     "connect",
     "local_threads",
     "numba_threads",
     "parse_scheduler",
+    "probe",
     "run_chunks",
     "source_digest",
     "task_key",
@@ -116,6 +119,8 @@ def connect(value: str):
         For a bad value or a scheduler that cannot be reached.
     """
     kind, what = parse_scheduler(value)
+    if kind == "address":
+        probe(value)  # a refused port is refused in a second, before Dask is imported
     from distributed import Client, LocalCluster
 
     if kind == "local":
@@ -132,6 +137,88 @@ def connect(value: str):
         return Client(str(what), timeout="10s")
     except (OSError, TimeoutError) as exc:
         raise SchedulerError(f"--scheduler = {value!r}: cannot reach it ({exc})") from None
+
+
+#: Seconds :func:`probe` waits for a scheduler's port to accept a connection.
+PROBE_TIMEOUT = 2.0
+_SCHEMES_PROBED = ("tcp://", "tls://", "ws://", "wss://")
+
+
+def probe(value: str, timeout: float = PROBE_TIMEOUT) -> None:
+    """Check that a scheduler's address accepts TCP connections, in at most ``timeout`` s (no equation).
+
+    Only the port is tried (no Dask handshake, no import of ``distributed``), so that an
+    unreachable scheduler is refused before anything is compiled or written. Addresses that are
+    not on TCP (``inproc://``, ``ucx://``) and ``local:N`` are not probed.
+
+    Parameters
+    ----------
+    value : str
+        A ``--scheduler`` value (see :func:`parse_scheduler`).
+    timeout : float
+        How long to wait for the connection.
+
+    Raises
+    ------
+    SchedulerError
+        Naming the value, when the port refuses or does not answer in time.
+
+    Examples
+    --------
+    >>> probe("local:2")  # nothing to reach
+    """
+    kind, _ = parse_scheduler(value)
+    if kind != "address":
+        return
+    rest = value
+    for scheme in _SCHEMES_PROBED:
+        if value.startswith(scheme):
+            rest = value[len(scheme) :]
+            break
+    else:
+        if "://" in value:
+            return  # inproc:// or ucx://: not a TCP port
+    rest = rest.split("/", 1)[0]
+    host, _, port = rest.rpartition(":")
+    host = host.strip("[]")
+    import socket
+
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout):
+            pass
+    except (OSError, ValueError) as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else str(exc)
+        raise SchedulerError(f"--scheduler = {value!r}: cannot reach it ({why})") from None
+
+
+@contextlib.contextmanager
+def cluster(scheduler: str | None):
+    """A Dask client for ``scheduler`` (``None``: run here), closed on every path (no equation).
+
+    Parameters
+    ----------
+    scheduler : str or None
+        See :func:`parse_scheduler`.
+
+    Yields
+    ------
+    distributed.Client or None
+        The client (and, for ``local:N``, its cluster, closed with it).
+
+    Raises
+    ------
+    SchedulerError
+        For a bad value or a scheduler that cannot be reached.
+    """
+    client = connect(scheduler) if scheduler is not None else None
+    try:
+        yield client
+    finally:
+        if client is not None:
+            local = getattr(client, "_linetrack_cluster", None)
+            client.close()
+            if local is not None:
+                local.close()
 
 
 def local_threads() -> int | None:
@@ -199,6 +286,24 @@ def source_digest() -> str:
         digest.update(str(path.relative_to(root)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
+
+
+class DamagedChunk(ValueError):
+    """A saved chunk that cannot be used: unreadable, truncated, foreign or altered (no equation)."""
+
+
+#: Arrays :meth:`ChunkStore.save` adds to each chunk: the sweep's key and a digest of the rest.
+_KEY_ARRAY, _DIGEST_ARRAY = "__chunk_key__", "__chunk_digest__"
+
+
+def _digest(result: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a chunk's arrays: their names, dtypes, shapes and bytes, in sorted order."""
+    h = hashlib.sha256()
+    for name in sorted(result):
+        a = np.ascontiguousarray(result[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 class ChunkStore:
@@ -276,8 +381,9 @@ class ChunkStore:
             Its arrays (numbers or strings; no objects).
         """
         tmp = self.folder / f".chunk-{i:05d}.tmp.npz"
+        tags = {_KEY_ARRAY: np.array(self.key), _DIGEST_ARRAY: np.array(_digest(result))}
         with open(tmp, "wb") as fh:
-            np.savez(fh, **result)
+            np.savez(fh, **result, **tags)
         os.replace(tmp, self._path(i))
 
     def load(self, i: int) -> dict[str, np.ndarray]:
@@ -292,9 +398,30 @@ class ChunkStore:
         -------
         dict of numpy.ndarray
             The arrays :meth:`save` wrote.
+
+        Raises
+        ------
+        DamagedChunk
+            Saying why, when the file cannot be read (empty, truncated, not a zip), was saved
+            under another key, or its arrays differ from the digest saved with them.
         """
-        with np.load(self._path(i), allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+        import zipfile
+        import zlib
+
+        path = self._path(i)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                got = {k: data[k] for k in data.files}
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
+            raise DamagedChunk(f"{path.name}: unreadable ({type(exc).__name__}: {exc})") from None
+        key, digest = got.pop(_KEY_ARRAY, None), got.pop(_DIGEST_ARRAY, None)
+        if key is None or digest is None:
+            raise DamagedChunk(f"{path.name}: not a chunk of this store (no key or digest)")
+        if str(key) != self.key:
+            raise DamagedChunk(f"{path.name}: saved by another sweep (its key differs)")
+        if str(digest) != _digest(got):
+            raise DamagedChunk(f"{path.name}: its arrays differ from their saved digest")
+        return got
 
     def remove(self) -> None:
         """Delete the folder (after the sweep's outputs are written) (no equation)."""
@@ -308,7 +435,9 @@ def run_chunks(
     store: ChunkStore | None = None,
     resume: bool = False,
     scheduler: str | None = None,
+    client: Any = None,
     progress: Callable[[int], None] | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> list[dict[str, np.ndarray]]:
     """Run ``task(*arguments[i])`` for every chunk ``i``; the results in chunk order (no equation).
 
@@ -323,41 +452,60 @@ def run_chunks(
     resume : bool
         Use the chunks ``store`` holds from an earlier run with the same key.
     scheduler : str, optional
-        ``local:N`` or a Dask scheduler's address; default: run here.
+        ``local:N`` or a Dask scheduler's address; default: run here (ignored when ``client``
+        is given).
+    client : distributed.Client, optional
+        A client already connected (see :func:`cluster`); the caller closes it.
     progress : callable, optional
         Called with the index of each chunk as it finishes (in this process only; on Dask its
         progress bar shows instead).
+    notice : callable, optional
+        Called with a one-line message for each saved chunk that is damaged or foreign and
+        is computed again; default: :func:`warnings.warn`.
 
     Returns
     -------
     list of dict
         The results, in the order of ``arguments``.
     """
+    if client is None and scheduler is not None:
+        with cluster(scheduler) as own:  # before anything is written
+            return run_chunks(
+                task,
+                arguments,
+                store=store,
+                resume=resume,
+                client=own,
+                progress=progress,
+                notice=notice,
+            )
     n = len(arguments)
-    client = connect(scheduler) if scheduler is not None else None  # before anything is written
     results: dict[int, dict[str, np.ndarray]] = {}
-    try:
-        done = store.start(n, resume) if store is not None else set()
-        for i in sorted(done):
+    done = store.start(n, resume) if store is not None else set()
+    for i in sorted(done):
+        try:
             results[i] = store.load(i)  # type: ignore[union-attr]
+        except DamagedChunk as exc:
+            message = f"resume: {exc}; computing it again"
+            if notice is not None:
+                notice(message)
+            else:
+                import warnings
+
+                warnings.warn(message, stacklevel=2)
+            continue
+        if progress:
+            progress(i)
+    todo = [i for i in range(n) if i not in results]
+    if client is None:
+        for i in todo:
+            results[i] = task(*arguments[i])
+            if store is not None:
+                store.save(i, results[i])
             if progress:
                 progress(i)
-        todo = [i for i in range(n) if i not in results]
-        if client is None:
-            for i in todo:
-                results[i] = task(*arguments[i])
-                if store is not None:
-                    store.save(i, results[i])
-                if progress:
-                    progress(i)
-            return [results[i] for i in range(n)]
+    else:
         results.update(_on_dask(client, task, arguments, todo, store))
-    finally:
-        if client is not None:
-            cluster = getattr(client, "_linetrack_cluster", None)
-            client.close()
-            if cluster is not None:
-                cluster.close()
     return [results[i] for i in range(n)]
 
 

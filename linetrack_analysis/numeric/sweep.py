@@ -925,6 +925,7 @@ def run_sweep(
     scheduler: str | None = None,
     chunk_folder: Path | None = None,
     resume: bool = False,
+    notice: Callable[[str], None] | None = None,
 ) -> SweepResult:
     """Sweep the gains and speed of the closed loop, Eqs. (11) + (14), linear and nonlinear.
 
@@ -944,7 +945,9 @@ def run_sweep(
         Save each finished chunk there as it arrives.
     resume : bool
         Use the chunks ``chunk_folder`` holds from an interrupted run with the same inputs
-        and do only the rest.
+        and do only the rest (a damaged or foreign chunk is computed again).
+    notice : callable, optional
+        Called with a one-line message for each saved chunk that is computed again.
 
     Returns
     -------
@@ -961,6 +964,12 @@ def run_sweep(
     (3.0, 7.31)
     """
     check_grid(grid, scenario)
+    # the scheduler is reached before anything is compiled: a bad one is refused at once
+    with chunks.cluster(scheduler) as client:
+        return _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice)
+
+
+def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -> SweepResult:
     t_start = time.perf_counter()
     t0 = time.perf_counter()
     batch.simulate_batch(
@@ -1000,7 +1009,13 @@ def run_sweep(
             progress(int(np.sum((loop >= lo) & (loop < hi))))
 
     results = chunks.run_chunks(
-        chunk_metrics, arguments, store=store, resume=resume, scheduler=scheduler, progress=finished
+        chunk_metrics,
+        arguments,
+        store=store,
+        resume=resume,
+        client=client,
+        progress=finished,
+        notice=notice,
     )
     t_lin_s = float(sum(r.pop("_linear_seconds") for r in results))
     t_nl_s = float(sum(r.pop("_nonlinear_seconds") for r in results))
