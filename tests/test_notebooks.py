@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import nbformat
 import pytest
 
@@ -84,3 +86,61 @@ def test_combined_pdf_contains_the_equation_table_and_kurashiki(executed, tmp_pa
     assert "Summary" in text and "differs" in text and "typo" in text
     assert "Kurashiki" in text and "Fig. 2 case" in text
     assert "2026-12-14" in text
+
+
+def _split_streams(nb, interleave=False):
+    """The same notebook with every stream output cut in two, as a loaded kernel may send it
+    (with ``interleave``, an ``stderr`` piece between the halves)."""
+    import copy
+
+    nb = copy.deepcopy(nb)
+    cut = 0
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        outputs = []
+        for o in cell.get("outputs", []):
+            if o.output_type == "stream" and len(o.text) > 1:
+                k = len(o.text) // 2
+                first, second = copy.deepcopy(o), copy.deepcopy(o)
+                first.text, second.text = o.text[:k], o.text[k:]
+                between = [nbformat.v4.new_output("stream", name="stderr", text="")]
+                outputs += [first, *(between if interleave else []), second]
+                cut += 1
+            else:
+                outputs.append(o)
+        cell.outputs = outputs
+    return nb, cut
+
+
+def test_how_the_kernel_cut_its_streams_changes_nothing_stored_or_compared():
+    # no kernel needed: the stored chapters, their streams cut on purpose
+    for path in publish.notebook_paths():
+        stored = nbformat.read(path, as_version=4)
+        split, cut = _split_streams(stored)
+        if not cut:
+            continue
+        assert publish.comparable_outputs(split) == publish.comparable_outputs(stored), path.name
+        mixed, _ = _split_streams(stored, interleave=True)
+        assert publish.comparable_outputs(mixed) == publish.comparable_outputs(stored), path.name
+        merged = publish.coalesce_streams(split)
+        n = sum(len(c.get("outputs", [])) for c in merged.cells)
+        assert n < sum(len(c.get("outputs", [])) for c in split.cells), path.name
+        # what the kernel sent as one text per stream is one stream output once stored
+        for cell in merged.cells:
+            kinds = [(o.output_type, o.get("name")) for o in cell.get("outputs", [])]
+            for a, b in itertools.pairwise(kinds):
+                assert not (a == b and a[0] == "stream"), path.name
+
+
+def test_a_changed_printed_line_is_still_seen():
+    path = publish.notebook_paths()[5]
+    stored = nbformat.read(path, as_version=4)
+    changed, cut = _split_streams(stored)
+    assert cut
+    for cell in changed.cells:
+        for o in cell.get("outputs", []):
+            if o.output_type == "stream" and o.name == "stdout" and o.text:
+                o.text = o.text.replace("0", "1", 1) if "0" in o.text else o.text + "x"
+                break
+    assert publish.comparable_outputs(changed) != publish.comparable_outputs(stored)

@@ -44,6 +44,8 @@ NOTEBOOK_DIR = ROOT / "notebooks"
 REPORT_DATE = "2026-12-14"
 AUTHORS = [{"name": "linetrack-analysis developers"}]
 _ADDRESS = re.compile(r" at 0x[0-9a-f]+")
+#: Text a carriage return overwrites (as nbconvert's stream merging drops it).
+_CARRIAGE_RETURN = re.compile(r".*\r(?=[^\n])")
 
 
 def _environment() -> dict[str, Any]:
@@ -73,8 +75,36 @@ def notebook_paths(folder: Path = NOTEBOOK_DIR) -> list[Path]:
     return sorted(p for p in folder.glob("[0-9][0-9]-*.ipynb"))
 
 
-def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+def coalesce_streams(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    """A copy with each cell's consecutive stream outputs of one stream merged (no equation).
+
+    The kernel flushes ``stdout`` on a timer, so how one cell's text is cut into stream
+    messages depends on the machine's load; merged, a stored notebook does not. nbconvert's
+    :class:`~nbconvert.preprocessors.CoalesceStreamsPreprocessor` does the merging (and drops
+    text a carriage return overwrites).
+
+    Parameters
+    ----------
+    nb : nbformat.NotebookNode
+        An executed notebook (left unchanged).
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        The merged copy.
+    """
+    from nbconvert.preprocessors import CoalesceStreamsPreprocessor
+
     nb = copy.deepcopy(nb)
+    merge = CoalesceStreamsPreprocessor()
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            merge.preprocess_cell(cell, {}, i)
+    return nb
+
+
+def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    nb = coalesce_streams(nb)
     for cell in nb.cells:
         cell.metadata.pop("execution", None)
         if cell.cell_type == "code":
@@ -154,17 +184,20 @@ def comparable_outputs(nb: nbformat.NotebookNode) -> list[tuple[int, str]]:
     Returns
     -------
     list of tuple
-        ``(cell index, text)`` for every stream and ``text/plain`` /
-        ``text/markdown`` / ``text/latex`` output, memory addresses removed.
-        Images are left out (their bytes depend on the renderer's version).
+        ``(cell index, text)`` for every ``text/plain`` / ``text/markdown`` /
+        ``text/latex`` output in order, then each stream's whole text in the cell
+        (``stderr`` before ``stdout``), memory addresses removed. However the kernel cut or
+        interleaved the streams (which depends on load), the list is the same. Images are
+        left out (their bytes depend on the renderer's version).
     """
     out = []
     for i, cell in enumerate(nb.cells):
         if cell.cell_type != "code":
             continue
+        streams: dict[str, str] = {}
         for o in cell.get("outputs", []):
             if o.output_type == "stream":
-                out.append((i, _ADDRESS.sub("", o.text)))
+                streams[o.name] = streams.get(o.name, "") + o.text
             elif o.output_type in ("execute_result", "display_data"):
                 for mime in ("text/markdown", "text/latex", "text/plain"):
                     if mime in o.data:
@@ -172,6 +205,10 @@ def comparable_outputs(nb: nbformat.NotebookNode) -> list[tuple[int, str]]:
                         break
             elif o.output_type == "error":
                 out.append((i, f"ERROR {o.ename}: {o.evalue}"))
+        for name in sorted(streams):
+            text = _CARRIAGE_RETURN.sub("", streams[name])
+            if text:
+                out.append((i, f"{name}: " + _ADDRESS.sub("", text)))
     return out
 
 
