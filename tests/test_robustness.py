@@ -5,10 +5,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from linetrack_analysis import robustness
 from linetrack_analysis.cli import main
@@ -222,6 +225,29 @@ def test_lowest_frame_rate_brackets_stability():
     fr = sampling.min_stable_frame_rate(SC)
     assert sampling.stable_sampled(SC, 1 / (fr * 1.01), 0)
     assert not sampling.stable_sampled(SC, 1 / (fr / 1.01), 0)
+
+
+@settings(max_examples=8, deadline=None)
+@given(k2=st.floats(0.3, 30.0), k3=st.floats(1.0, 100.0))
+def test_the_frame_rate_figure_is_the_stable_side_of_a_marginal_boundary(k2, k3):
+    # the reported rate is stable; a hair below it is not: the boundary itself is marginal,
+    # with a pole on the unit circle, so the loop needs *more* than the boundary rate
+    sc = replace(SC, K2=k2, K3=k3)
+    fr = sampling.min_stable_frame_rate(sc)
+    assert fr is not None
+    assert sampling.stable_sampled(sc, 1 / fr, 0)
+    assert not sampling.stable_sampled(sc, 1 / (fr * (1 - 1e-9)), 0)
+    re_, im = sampling.boundary_pole(sc, fr)
+    assert abs(math.hypot(re_, im) - 1) < 1e-6
+
+
+def test_the_papers_loop_is_marginal_at_exactly_its_boundary_rate():
+    fr = sampling.min_stable_frame_rate(SC)
+    exact = round(fr)  # the paper's loop: the flip pole reaches z = -1 at a whole rate
+    assert math.isclose(fr, exact, rel_tol=1e-12)
+    assert not sampling.stable_sampled(SC, 1 / exact, 0)
+    re_, im = sampling.boundary_pole(SC, exact)
+    assert math.isclose(re_, -1.0, abs_tol=1e-12) and abs(im) < 1e-12
 
 
 def test_saturation_margin():

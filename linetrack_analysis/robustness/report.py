@@ -165,7 +165,8 @@ def margin_table(
                 if late is not None
                 else ""
             )
-            + f"; lowest stable frame rate {_g(m.min_stable_frame_rate)} fps (bisected)",
+            + f"; stable only above {_g(m.min_stable_frame_rate)} fps (bisected; at the "
+            f"boundary a pole is on the unit circle{_pole_text(m.boundary_pole)})",
         ),
         MarginRow(
             "saturation of omega at omega_max",
@@ -182,6 +183,16 @@ def margin_table(
             f"{_g(img.max_abs_diff_c)} in {img.frames} frames",
         ),
     )
+
+
+def _pole_text(z) -> str:
+    """`, at z = -1` for a real pole, `, at z = a ± bj` for a pair; empty when undefined."""
+    if z is None:
+        return ""
+    re_, im = z
+    if abs(im) <= 1e-9 * max(1.0, abs(re_)):
+        return f", at z = {re_:.4g}"
+    return f", at z = {re_:.4g} ± {abs(im):.4g}j"
 
 
 def verdicts(rep: RobustnessReport) -> list[str]:
@@ -207,7 +218,7 @@ def verdicts(rep: RobustnessReport) -> list[str]:
     if m.delay_margin_s is None:
         latency = (
             f"**Latency** (at {cfg.frame_rate:g} fps): the sampled loop is unstable at this frame "
-            f"rate even without latency (run: *{late.outcome}*); the lowest stable frame rate is "
+            f"rate even without latency (run: *{late.outcome}*); it is stable only above "
             f"{_g(m.min_stable_frame_rate)} fps."
         )
     else:
@@ -234,7 +245,9 @@ def verdicts(rep: RobustnessReport) -> list[str]:
                 if cfg.delay_frames > frames
                 else f"The claim holds at the configured latency of {_frames(cfg.delay_frames)}."
             )
-            + f" Without latency the loop needs at least {_g(m.min_stable_frame_rate)} fps."
+            + f" Without latency the loop needs more than {_g(m.min_stable_frame_rate)} fps "
+            f"(at that rate a pole is on the unit circle{_pole_text(m.boundary_pole)}: marginal, "
+            "not stable)."
         )
     noise_only = meas.no_latency.outcome == "converged"
     late_noise = meas.with_latency.outcome

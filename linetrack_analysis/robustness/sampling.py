@@ -35,6 +35,7 @@ __all__ = [
     "max_stable_delay",
     "max_stable_delay_seconds",
     "min_stable_frame_rate",
+    "boundary_pole",
     "sampled_figures",
     "sampled_verdict",
     "sampling_analysis",
@@ -223,7 +224,10 @@ def min_stable_frame_rate(sc: Scenario) -> float | None:
     -------
     float or None
         Frames per second, by bisection (in log) within
-        ``robustness.frame_rate_bracket``; None if even its top is unstable.
+        ``robustness.frame_rate_bracket``; None if even its top is unstable. The figure is
+        the *stable* side of the bisected boundary: the loop is stable at it and above it,
+        and not at the boundary itself, where a pole lies on the unit circle
+        (:func:`boundary_pole`). So the loop needs *more* than the boundary rate.
     """
     lo, hi = get_default("robustness.frame_rate_bracket")
     if not stable_sampled(sc, 1 / hi, 0):
@@ -235,6 +239,32 @@ def min_stable_frame_rate(sc: Scenario) -> float | None:
         else:
             lo = mid
     return hi
+
+
+def boundary_pole(sc: Scenario, frame_rate: float) -> tuple[float, float]:
+    """The pole of largest modulus of the linearised sampled Eqs. (11) + (14) at a frame rate.
+
+    At the rate :func:`min_stable_frame_rate` returns, this is the pole that crosses the unit
+    circle there (for the paper's loop, ``z = -1`` at 15 fps: a flip, the input alternating
+    from frame to frame).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    frame_rate : float
+        Frames per second (no delay).
+
+    Returns
+    -------
+    tuple of float
+        ``(re, im)`` of the pole.
+    """
+    import control as ct
+
+    poles = ct.poles(discrete_loop(sc, 1.0 / frame_rate, 0))
+    z = complex(poles[int(np.argmax(np.abs(poles)))])
+    return (z.real, z.imag)
 
 
 @dataclass(frozen=True)
@@ -389,7 +419,10 @@ class DelayMargins(Record):
         The largest stable latency in seconds, bisected on the latency
         itself (:func:`max_stable_delay_seconds`); None if unstable without delay.
     min_stable_frame_rate : float or None
-        Lowest stable frame rate without delay; None if none in the bracket.
+        Lowest stable frame rate without delay, the stable side of the bisected boundary
+        (the loop needs more than the boundary rate); None if none in the bracket.
+    boundary_pole : tuple of float or None
+        ``(re, im)`` of the pole on the unit circle at that boundary (:func:`boundary_pole`).
     undefined : dict
         Why each None field is undefined.
     """
@@ -399,6 +432,7 @@ class DelayMargins(Record):
     max_stable_delay_s: float | None
     delay_margin_s: float | None
     min_stable_frame_rate: float | None
+    boundary_pole: tuple[float, float] | None
     undefined: dict[str, str]
 
 
@@ -493,12 +527,14 @@ def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
     if rate is None:
         top = get_default("robustness.frame_rate_bracket")[1]
         why["min_stable_frame_rate"] = f"unstable at every frame rate up to {top:g} fps"
+        why["boundary_pole"] = why["min_stable_frame_rate"]
     return DelayMargins(
         K2=sc.K2,
         max_stable_delay_frames=dmax,
         max_stable_delay_s=None if dmax is None else dmax / frame_rate,
         delay_margin_s=max_stable_delay_seconds(sc, frame_rate),
         min_stable_frame_rate=rate,
+        boundary_pole=None if rate is None else boundary_pole(sc, rate),
         undefined=why,
     )
 
