@@ -107,11 +107,11 @@ def _scenario(path: str | None):
 
 
 def _cmd_linearize(args: argparse.Namespace) -> int:
+    scenario = _scenario(args.scenario)  # bad input is refused before the numeric stack loads
     import sympy as sp
 
     from .numeric.linearization import linearize
 
-    scenario = _scenario(args.scenario)
     lin = linearize(scenario)
     if args.json:
         print(_dumps({**lin.to_json(), "margins": _margins(scenario).to_json()}))
@@ -154,10 +154,10 @@ def _print_margins(m) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    scenario = _scenario(args.scenario)  # bad input is refused before the numeric stack loads
+    out = _out_dir(args.out)
     from .numeric.simulation import simulate
 
-    scenario = _scenario(args.scenario)
-    out = _out_dir(args.out)
     result = simulate(scenario)
     summary = result.summary()
     paths = _write_simulation(result, out)  # the summary is computed once
@@ -456,10 +456,10 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_codegen(args: argparse.Namespace) -> int:
+    scenario = _scenario(args.scenario)  # bad input is refused before the numeric stack loads
+    out = _out_dir(args.out)
     from .robot.codegen import write_controller
 
-    scenario = _scenario(args.scenario)
-    out = _out_dir(args.out)
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="linetrack-codegen-") as tmp:
