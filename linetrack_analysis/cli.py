@@ -458,9 +458,9 @@ def _cmd_design(args: argparse.Namespace) -> int:
 def _cmd_codegen(args: argparse.Namespace) -> int:
     scenario = _scenario(args.scenario)  # bad input is refused before the numeric stack loads
     out = _out_dir(args.out)
-    from .robot.codegen import write_controller
-
     import tempfile
+
+    from .robot.codegen import write_controller
 
     with tempfile.TemporaryDirectory(prefix="linetrack-codegen-") as tmp:
         files = write_controller(scenario, Path(tmp))

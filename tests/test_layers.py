@@ -138,3 +138,49 @@ def test_a_blocked_import_is_really_blocked():
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode != 0 and "blocked" in proc.stderr
+
+
+def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
+    """Loading and validating scenarios (the paper's, every packaged one, a mistyped key) and
+    refusing a bad file on the command line import neither casadi, python-control, scipy nor
+    matplotlib: the time-scale check uses the closed forms of :mod:`.linear_forms`."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[camera]\nff = 1.0\n")
+    code = textwrap.dedent(
+        f"""
+        import importlib.abc, sys
+        BLOCKED = {{"casadi", "control", "scipy", "matplotlib", "numba"}}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError(f"blocked: {{name}}")
+                return None
+        sys.meta_path.insert(0, Block())
+        from importlib import resources
+        from linetrack_analysis.numeric.scenario import ScenarioError, load_scenario, paper_scenario
+        paper_scenario()
+        folder = resources.files("linetrack_analysis").joinpath("scenarios")
+        for item in sorted(folder.iterdir(), key=lambda p: p.name):
+            if item.name.endswith(".toml") and item.name != "grid.toml":  # the sweep's grid
+                with resources.as_file(item) as path:
+                    load_scenario(path)
+        try:
+            load_scenario({str(bad)!r})
+        except ScenarioError:
+            pass
+        else:
+            raise SystemExit("the mistyped key was accepted")
+        from linetrack_analysis.cli import main
+        statuses = [
+            main([cmd, "--scenario", {str(bad)!r}, *extra])
+            for cmd, extra in [("simulate", ["--out", {str(tmp_path / "o")!r}]), ("linearize", [])]
+        ]
+        loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
+        print(statuses, sorted(loaded))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "[2, 2] []"

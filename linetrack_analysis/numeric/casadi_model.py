@@ -31,13 +31,8 @@ import sympy as sp
 
 from ..symbolic import geometry, kinematics, lyapunov
 from ..symbolic.symbols import (
-    K1,
-    K2,
-    K3,
     c1,
     c3,
-    f,
-    h,
     kappa,
     omega,
     omega_max,
@@ -50,6 +45,7 @@ from ..symbolic.symbols import (
     x,
     y,
 )  # fmt: skip
+from .linear_forms import PARAMS  # the order of the closed loop's parameter vector p
 
 __all__ = [
     "LINE",
@@ -64,9 +60,8 @@ __all__ = [
     "world_closed_loop",
 ]
 
-#: Order of the closed loop's parameter vector ``p``.
-PARAMS: tuple[sp.Symbol, ...] = (K1, K2, K3, f, h, s)
 _px, _py, _alpha, _spacing = sp.symbols("px py alpha spacing", real=True)
+
 #: Order of the perturbation vector of :func:`perturbed_image_closed_loop`.
 PERTURBATIONS: tuple[sp.Symbol, ...] = (kappa, omega_max)
 #: Order of the line's parameter vector.

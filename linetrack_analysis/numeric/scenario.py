@@ -970,7 +970,7 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         direction=direction,
         endpoint=endpoint,
     )
-    from .linearization import time_scale_problem  # the closed forms (sympy, numpy)
+    from .linear_forms import time_scale_problem  # the closed forms (sympy, numpy only)
 
     why = time_scale_problem(
         np.array([[scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s]]),

@@ -1,0 +1,184 @@
+"""The linearisation of Eqs. (11) + (14) at ``c = 0`` in closed form: sympy and numpy only.
+
+What validating a scenario needs (the loop's fastest time scale, :func:`time_scale_problem`)
+lives here, apart from :mod:`.linearization` and its CasADi and python-control machinery, so
+that loading a scenario imports neither. :mod:`.linearization` re-exports every name.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import sympy as sp
+
+from ..defaults import get_default
+from ..symbolic import lyapunov
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, s
+
+__all__ = [
+    "PARAMS",
+    "batch_linear_quantities",
+    "closed_forms",
+    "fastest_rate",
+    "jacobian_sympy",
+    "time_scale_problem",
+]
+
+#: The loop's parameters, in the order of every ``(N, 6)`` parameter array.
+PARAMS: tuple[sp.Symbol, ...] = (K1, K2, K3, f, h, s)
+
+
+@cache
+def jacobian_sympy() -> sp.Matrix:
+    """sympy's Jacobian of Eqs. (11) + (14) at ``c = 0`` (the cross-check).
+
+    Returns
+    -------
+    sympy.Matrix
+        2x2, in ``K1, K2, K3, f, h, s``.
+    """
+    loop = lyapunov.closed_loop()
+    J = loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
+    return J.applyfunc(sp.simplify)
+
+
+@cache
+def closed_forms() -> dict[str, sp.Expr]:
+    r"""Closed forms of the linearisation of Eqs. (11) + (14), from trace and determinant.
+
+    Returns
+    -------
+    dict
+        ``trace``, ``det``, ``eigenvalues`` (a tuple, ``-`` root first),
+        ``omega_n`` :math:`= \sqrt{\det A}`, ``zeta``
+        :math:`= -\mathrm{tr} A / (2\sqrt{\det A})`, ``slowest_decay``
+        (the smaller :math:`-\mathrm{Re}\,\lambda`) valid for
+        :math:`\zeta \ge 1`, and ``decay_underdamped`` :math:`= \zeta\omega_n`
+        for :math:`\zeta < 1`; all in ``K1, K2, K3, f, h, s``.
+    """
+    pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3)}
+    back = {v: k for k, v in pos.items()}
+    A = jacobian_sympy().xreplace(pos)
+    tr, det = sp.simplify(A.trace()), sp.factor(A.det())
+    lam = sp.Symbol("lambda")
+    roots = sp.solve(A.charpoly(lam).as_expr(), lam)
+    # Label the roots by their real parts at an overdamped reference point.
+    ref = {pos[K1]: 1, pos[K2]: 10, pos[K3]: 1, f: 1, h: 1, s: 1}
+    fast, slow = sorted(roots, key=lambda r: float(sp.re(sp.N(r.subs(ref)))))
+    omega_n = sp.sqrt(det)
+    out = {
+        "trace": tr,
+        "det": det,
+        "eigenvalues": (sp.simplify(fast), sp.simplify(slow)),
+        "omega_n": sp.simplify(omega_n),
+        "zeta": sp.simplify(-tr / (2 * omega_n)),
+        "slowest_decay": sp.simplify(-slow),
+        "decay_underdamped": sp.simplify(-tr / 2),
+    }
+    return {
+        k: (tuple(e.xreplace(back) for e in v) if isinstance(v, tuple) else v.xreplace(back))
+        for k, v in out.items()
+    }
+
+
+@cache
+def _numeric_closed_forms():
+    forms = closed_forms()
+    args = PARAMS
+    return {
+        "A": sp.lambdify(args, tuple(jacobian_sympy()), "numpy"),
+        "eigenvalues": sp.lambdify(args, forms["eigenvalues"], "numpy"),
+        "omega_n": sp.lambdify(args, forms["omega_n"], "numpy"),
+        "zeta": sp.lambdify(args, forms["zeta"], "numpy"),
+    }
+
+
+def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
+    """The closed forms of the linearised Eqs. (11) + (14) for many parameter sets.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+
+    Returns
+    -------
+    dict
+        ``A`` (N, 2, 2), ``eigenvalues`` (N, 2) complex (fast first),
+        ``omega_n``, ``zeta`` (NaN where ``omega_n = 0``), ``slowest_pole``
+        (the largest real part).
+    """
+    fns = _numeric_closed_forms()
+    cols = [params[:, i].astype(complex) for i in range(6)]
+    real_cols = [params[:, i] for i in range(6)]
+    lam = np.stack(
+        [np.asarray(v, dtype=complex) * np.ones(len(params)) for v in fns["eigenvalues"](*cols)],
+        axis=1,
+    )
+    lam = lam[np.arange(len(params))[:, None], np.argsort(lam.real, axis=1, kind="stable")]
+    n = len(params)
+    A = np.stack(
+        [np.asarray(e, dtype=float) * np.ones(n) for e in fns["A"](*real_cols)], axis=1
+    ).reshape(n, 2, 2)
+    wn = np.asarray(fns["omega_n"](*real_cols), dtype=float) * np.ones(len(params))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(wn > 0, np.asarray(fns["zeta"](*real_cols), dtype=float), np.nan)
+    return {
+        "A": A,
+        "eigenvalues": lam,
+        "omega_n": wn,
+        "zeta": zeta,
+        "slowest_pole": lam.real.max(axis=1),
+    }
+
+
+def fastest_rate(params: np.ndarray) -> np.ndarray:
+    """The largest ``|pole|`` of the linearised Eqs. (11) + (14): the loop's fastest time scale [1/s].
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N,)`` rates, from the closed-form eigenvalues.
+
+    Examples
+    --------
+    >>> round(float(fastest_rate(np.array([[0.1, 3.0, 10.0, 1.0, 1.0, 0.5]]))[0]), 3)
+    29.142
+    """
+    return np.abs(batch_linear_quantities(np.atleast_2d(params))["eigenvalues"]).max(axis=1)
+
+
+def time_scale_problem(params: np.ndarray, horizon: float) -> str | None:
+    """Why a run of the linearised Eqs. (11) + (14) is too long for an integrator, or None.
+
+    Parameters
+    ----------
+    params : numpy.ndarray
+        ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    horizon : float
+        The run's length [s].
+
+    Returns
+    -------
+    str or None
+        A message when ``horizon * fastest_rate`` exceeds ``model.max_time_scales``
+        for any row (the gains, ``f s / h`` and the horizon together are to blame).
+    """
+    rates = fastest_rate(params)
+    worst = int(np.argmax(rates))
+    scales = float(rates[worst]) * horizon
+    limit = get_default("model.max_time_scales")
+    if scales <= limit:
+        return None
+    k1, k2, k3, f_, h_, s_ = (float(v) for v in np.atleast_2d(params)[worst])
+    return (
+        f"the loop's fastest pole is {rates[worst]:.3g} /s (K1 = {k1:g}, K2 = {k2:g}, K3 = {k3:g}, "
+        f"f s / h = {f_ * s_ / h_:.3g}): {scales:.3g} time scales over the {horizon:g} s horizon, "
+        f"more than {limit:g} (model.max_time_scales); no integrator resolves that"
+    )
