@@ -31,7 +31,7 @@ def main() -> None:
     p = laws.parameters(sc, lo, hi)
     dr = sc.direction
     _, _, Y, TH = study.grid_poses(lo, hi, 50, 80)  # 4,000 poses
-    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n_ctrl = len(laws.controller_names())
     ctrl = np.repeat(np.arange(n_ctrl), Y.size)
     y0, th0 = np.tile(Y, n_ctrl), np.tile(TH, n_ctrl)
     n = y0.size
@@ -63,7 +63,7 @@ def main() -> None:
     med = {k: float(np.median(v)) for k, v in times.items()}
     for k, v in med.items():
         print(f"{k}_seconds ({n} loops, {horizon:g} s, median of 3): {v:.3f}")
-    for i, name in enumerate(laws.CONTROLLER_NAMES):
+    for i, name in enumerate(laws.controller_names()):
         sel = ctrl == i
         t0 = time.perf_counter()
         maps.run_continuous(ctrl[sel], y0[sel], th0[sel], p, horizon, dr.dt)

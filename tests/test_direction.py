@@ -80,7 +80,7 @@ def test_the_chart_is_the_papers_on_the_forward_half_plane():
     th=st.floats(-3.1, 3.1),
 )
 def test_compiled_laws_match_sympy(params, y_, th):
-    p = dict(zip(laws.PARAMS, params, strict=True))
+    p = dict(zip(laws.param_names(), params, strict=True))
     w_max = p["omega_max"]
     subs = {
         s: p["s"],
@@ -106,7 +106,7 @@ def test_compiled_laws_match_sympy(params, y_, th):
     for name, extra in cases.items():
         expected = float(directed.law(name).subs({**subs, **extra}).evalf())
         expected = min(w_max, max(-w_max, expected))
-        got, ok = laws.omega(laws.CONTROLLER_NAMES.index(name), y_, th, params)
+        got, ok = laws.omega(laws.controller_names().index(name), y_, th, params)
         assert ok
         assert got == pytest.approx(expected, rel=1e-9, abs=1e-9), name
 
@@ -115,12 +115,12 @@ def test_compiled_laws_match_sympy(params, y_, th):
 def test_ours_filter_keeps_the_barrier_condition_within_the_actuator(params, y_, th):
     """Wherever the state is feasible, ours' input is within |omega| <= omega_max and gives
     dh/dt >= -alpha h on one barrier of the limit it moves towards that is non-negative."""
-    p = dict(zip(laws.PARAMS, params, strict=True))
+    p = dict(zip(laws.param_names(), params, strict=True))
     R = p["s"] / p["omega_max"]
     hu, hl = laws.barrier_values(np.array([y_]), np.array([th]), p["y_min"], p["y_max"], R)
     if hu[0] <= 0 or hl[0] <= 0:
         return
-    w, ok = laws.omega(laws.CONTROLLER_NAMES.index("ours"), y_, th, params)
+    w, ok = laws.omega(laws.controller_names().index("ours"), y_, th, params)
     assert ok and abs(w) <= p["omega_max"] + 1e-12
     br = directed.barrier_branches()
     sub = {
@@ -207,9 +207,9 @@ def test_a_start_outside_the_feasible_set_crosses(params):
 def test_the_rk4_maps_agree_with_dop853(params):
     y0 = np.array([0.2, -0.8, 1.2, 0.0])
     th0 = np.array([3.0, -2.0, 0.8, -1.0])
-    for c in range(len(laws.CONTROLLER_NAMES)):
+    for c in range(len(laws.controller_names())):
         v = maps.validate(np.full(4, c), y0, th0, params, 20.0, 0.02)
-        if laws.CONTROLLER_NAMES[c] == "blf":
+        if laws.controller_names()[c] == "blf":
             continue  # stiff at its barrier: its own, larger error is measured and used
         assert v["max_state_error"] < 1e-6 and v["max_extreme_error"] < 1e-5, v
 
@@ -315,7 +315,7 @@ def test_direction_json_and_reproducible_csv(tmp_path):
     assert {p["name"] for p in data["proofs"]} >= {"feature_rho", "u_turn", "ours_error"}
     assert all(set(p) >= {"name", "ok"} for p in data["proofs"])
     rows = {r["name"]: r for r in data["controllers"]}
-    assert set(rows) == set(laws.CONTROLLER_NAMES)
+    assert set(rows) == set(laws.controller_names())
     for r in rows.values():
         assert set(r) >= {
             "name", "ours", "converged_fraction", "violations", "median_settling_time",

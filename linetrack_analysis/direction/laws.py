@@ -1,18 +1,23 @@
-r"""The directed-line controllers as compiled functions, from their sympy forms.
+r"""The directed-line controllers as compiled functions, generated from their declarations.
 
-Every law of :mod:`..symbolic.directed` (the paper's Eq. 14 in ``(y, theta)``,
-Samson's, the guiding vector field, the barrier Lyapunov law, ours) and the
-safety filter's bounds are turned into ``numba`` functions by ``lambdify``:
-nothing is typed twice. :func:`omega` dispatches on a controller's index (its
-place in :data:`..symbolic.directed.CONTROLLERS`) and applies the actuator
-limit. Ours' filter enforces, of the two barriers of the limit it moves
-towards (turn forward, turn to the reversed heading), the one that matches the
-nominal law's turn, or, where that one is negative, the larger of the two
-(the least violated, after a disturbance), and keeps the one it enforces while
-that one is above minus half the margin (hysteresis: with a late input the
-heading would otherwise straddle the kink): the feasible set is their union, each is invariant while it is enforced and
-non-negative, and the choice follows the sign of a smooth law, so pixel noise
-at the kink ``|theta| = pi/2`` does not switch it back and forth; the parameters travel as one float array laid out as :data:`PARAMS`.
+Every law is declared once (:class:`..symbolic.controllers.Controller`; the built-ins in
+:mod:`..symbolic.directed`: the paper's Eq. 14 in ``(y, theta)``, Samson's, the guiding
+vector field, the barrier Lyapunov law, ours) and registered. From the registry,
+:func:`kernel` generates the compiled input of every law: each law is ``lambdify``-ed with its
+parameters read from their slots of one float array (laid out from the declared names,
+:func:`param_names`), wrapped in what its declaration asks for (the heading it reads, the
+paper's half-plane domain, the barrier law's clipped limit, the safety filter), and chained
+into one dispatch on the lane's index; the actuator limit is applied last. Nothing is typed
+twice, and a law registered later (:func:`..symbolic.controllers.extra`) runs in the maps
+with nothing else edited.
+
+Ours' filter enforces, of the two barriers of the limit it moves towards (turn forward, turn
+to the reversed heading), the one that matches the nominal law's turn, or, where that one is
+negative, the larger of the two (the least violated, after a disturbance), and keeps the one
+it enforces while that one is above minus half the margin (hysteresis: with a late input the
+heading would otherwise straddle the kink): the feasible set is their union, each is
+invariant while it is enforced and non-negative, and the choice follows the sign of a smooth
+law, so pixel noise at the kink ``|theta| = pi/2`` does not switch it back and forth.
 
 The laws read ``(y, theta)``, which the image gives exactly as
 ``(h rho / f, phi)`` (:func:`..symbolic.directed.directed_feature`); the
@@ -27,37 +32,110 @@ from functools import cache
 import numba
 import numpy as np
 import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
 
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
 from ..symbolic import directed as d
+from ..symbolic.controllers import Controller, registered
 from ..symbolic.geometry import project_floor_point
-from ..symbolic.symbols import K1, K2, K3, f, h, lam, omega_max, s, theta, y
+from ..symbolic.symbols import f, h, lam, omega_max, s, theta, y
 
 __all__ = [
-    "CONTROLLER_NAMES",
-    "PARAMS",
+    "BASE_PARAMS",
     "barrier_values",
     "compiled",
+    "controller_names",
+    "controllers",
+    "kernel",
     "omega",
     "omega_numpy",
+    "param_names",
     "parameters",
 ]
 
-#: Controller names in index order.
-CONTROLLER_NAMES: tuple[str, ...] = tuple(d.CONTROLLERS)
-#: The layout of the parameter array of :func:`parameters`.
-PARAMS: tuple[str, ...] = (
-    "s", "omega_max", "y_min", "y_max", "f", "h", "K1", "K2", "K3",
-    "samson_k2", "samson_k3", "gvf_ke", "gvf_kd", "blf_k", "blf_kh",
-    "ours_ke", "ours_kd", "ours_alpha", "margin", "domain_margin",
-)  # fmt: skip
-_I = {name: i for i, name in enumerate(PARAMS)}
-PAPER, SAMSON, GVF, BLF, OURS = range(5)
+#: The slots every parameter array starts with (the robot, the limits, the camera), in order;
+#: the laws' own parameters follow (:func:`param_names`), then ``domain_margin``.
+BASE_PARAMS: tuple[str, ...] = ("s", "omega_max", "y_min", "y_max", "f", "h")
+#: The symbols of the scenario a directed law may use besides its features and parameters.
+_SCENARIO_SYMBOLS = {
+    s: "s",
+    omega_max: "omega_max",
+    d.y_min: "y_min",
+    d.y_max: "y_max",
+    f: "f",
+    h: "h",
+}
+
+
+def controllers() -> tuple[Controller, ...]:
+    """The registered directed-line laws, in table order (no equation: each declares its own).
+
+    Returns
+    -------
+    tuple of Controller
+        :func:`..symbolic.controllers.registered` of kind ``directed``.
+    """
+    return registered("directed")
+
+
+def controller_names() -> tuple[str, ...]:
+    """The registered laws' names, in index order: a lane's ``ctrl`` indexes this (no equation).
+
+    Returns
+    -------
+    tuple of str
+        The names.
+    """
+    return tuple(c.name for c in controllers())
+
+
+def _slots(laws: tuple[Controller, ...]) -> tuple[tuple[str, str], ...]:
+    """``(slot name, scenario key)`` of every slot, in layout order (names unique)."""
+    out: dict[str, str] = {name: name for name in BASE_PARAMS}
+    for c in laws:
+        for par in (*c.parameters, *c.filter_parameters):
+            if out.get(par.name, par.key) != par.key:
+                raise ValueError(
+                    f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
+                    f"of {out[par.name]!r}"
+                )
+            out[par.name] = par.key
+    out["domain_margin"] = "model.domain_margin"
+    return tuple(out.items())
+
+
+def param_names() -> tuple[str, ...]:
+    """The layout of the parameter array of :func:`parameters`, from the declarations (no equation).
+
+    Returns
+    -------
+    tuple of str
+        :data:`BASE_PARAMS`, each law's parameters and filter parameters in registration
+        order (a name shared by two laws is one slot), then ``domain_margin``.
+    """
+    return tuple(name for name, _ in _slots(controllers()))
+
+
+def _value(scenario: Scenario, key: str, declared: dict[str, float | None]) -> float:
+    """A parameter's value: the scenario's key, else the value its declaration carries."""
+    from ..defaults import get_default
+
+    table, _, name = key.partition(".")
+    if table == "model":
+        return float(get_default(key))
+    holders = {"gains": scenario, "robot": scenario, "camera": scenario}
+    holders |= {"direction": scenario.direction, "limits": scenario.limits}
+    holder = holders.get(table)
+    if holder is not None and hasattr(holder, name):
+        return float(getattr(holder, name))
+    if declared.get(key) is None:
+        raise KeyError(f"{key}: the scenario has no such key and its law gives no value")
+    return float(declared[key])  # type: ignore[arg-type]
 
 
 def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
-    """The parameter array of the compiled laws (layout :data:`PARAMS`; Eqs. 10, 14).
+    """The parameter array of the compiled laws (layout :func:`param_names`; Eqs. 10, 14).
 
     Parameters
     ----------
@@ -70,35 +148,26 @@ def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``(len(PARAMS),)`` float64.
+        ``(len(param_names()),)`` float64.
     """
-    from ..defaults import get_default
-
-    dr = scenario.direction
     assert scenario.limits is not None
-    vals = {
+    base = {
         "s": scenario.s,
         "omega_max": scenario.limits.omega_max,
         "y_min": y_min,
         "y_max": y_max,
         "f": scenario.f,
         "h": scenario.h,
-        "K1": scenario.K1,
-        "K2": scenario.K2,
-        "K3": scenario.K3,
-        "samson_k2": dr.samson_k2,
-        "samson_k3": dr.samson_k3,
-        "gvf_ke": dr.gvf_ke,
-        "gvf_kd": dr.gvf_kd,
-        "blf_k": dr.blf_k,
-        "blf_kh": dr.blf_kh,
-        "ours_ke": dr.ours_ke,
-        "ours_kd": dr.ours_kd,
-        "ours_alpha": dr.ours_alpha,
-        "margin": dr.margin,
-        "domain_margin": get_default("model.domain_margin"),
     }
-    return np.array([float(vals[k]) for k in PARAMS])
+    declared = {
+        par.key: par.value for c in controllers() for par in (*c.parameters, *c.filter_parameters)
+    }
+    return np.array(
+        [
+            float(base[name]) if name in base else _value(scenario, key, declared)
+            for name, key in _slots(controllers())
+        ]
+    )
 
 
 def _jit(fn):
@@ -107,25 +176,17 @@ def _jit(fn):
 
 @cache
 def compiled():
-    """The compiled pieces: each law, the filter's bounds and barriers, the image points (Eqs. 1, 14).
+    """The compiled pieces shared by every law: the filter's bounds and barriers, the image points (Eq. 1).
 
     Returns
     -------
     dict
-        ``name -> numba function``: ``paper(y, theta, K1, K2, K3, f, h, s)``,
-        ``samson(y, theta, k2, k3, s)``, ``gvf(y, theta, k_e, k_d, s)``,
-        ``blf(y, theta, k_b, k_h, b, s)``, ``ours(y, theta, k_e, k_d, s)``; the
-        four filter bounds ``bound_<branch>(y, theta, y_min, y_max, R, alpha,
-        omega_max)`` and barriers ``h_<branch>(...)``; ``points(spacing, y,
-        theta, f, h)`` the images of the floor points ``+-spacing`` along the
-        line from the robot.
+        ``name -> numba function``: the four filter bounds ``bound_<branch>(y, theta, y_min,
+        y_max, R, alpha, omega_max)`` and barriers ``h_<branch>(...)``; ``points(spacing, y,
+        theta, f, h)`` the images of the floor points ``+-spacing`` along the line from the
+        robot.
     """
     out = {}
-    out["paper"] = _jit(sp.lambdify((y, theta, K1, K2, K3, f, h, s), d.law("paper"), "math"))
-    out["samson"] = _jit(sp.lambdify((y, theta, d.k2, d.k3, s), d.law("samson"), "math"))
-    out["gvf"] = _jit(sp.lambdify((y, theta, d.k_e, d.k_d, s), d.law("gvf"), "math"))
-    out["blf"] = _jit(sp.lambdify((y, theta, d.k_b, d.k_h, d.b, s), d.law("blf"), "math"))
-    out["ours"] = _jit(sp.lambdify((y, theta, d.k_e, d.k_d, s), d.law("ours"), "math"))
     args = (y, theta, d.y_min, d.y_max, d.R, d.alpha, omega_max)
     for branch, expr in d.barrier_branches().items():
         out[f"h_{branch}"] = _jit(sp.lambdify(args, expr.subs(s, d.R * omega_max), "math"))
@@ -138,10 +199,122 @@ def compiled():
     return out
 
 
+class _SlotPrinter(PythonCodePrinter):
+    """``lambdify``'s printer for ``modules="math"``, printing each slotted symbol as ``p[i]``.
+
+    The expression keeps its own symbols, so its terms print in the same order as with the
+    symbols as arguments: the compiled arithmetic is the same, bit for bit.
+    """
+
+    def __init__(self, slots: dict[sp.Symbol, int]):
+        super().__init__(
+            {
+                "fully_qualified_modules": False,
+                "inline": True,
+                "allow_unknown_functions": True,
+                "user_functions": {},
+            }
+        )
+        self._slots = slots
+
+    def _print_Symbol(self, expr):
+        if expr in self._slots:
+            return f"p[{self._slots[expr]}]"
+        return super()._print_Symbol(expr)
+
+
+def _compiled_law(c: Controller, layout: tuple[str, ...]):
+    """The law of a declaration as a numba function ``(y, theta[, b], p)``: every symbol but the
+    features (and the barrier's distance) read from its slot of the parameter array."""
+    slot = {name: i for i, name in enumerate(layout)}
+    slots = {sym: slot[name] for sym, name in _SCENARIO_SYMBOLS.items()}
+    slots |= {par.symbol: slot[par.name] for par in c.parameters}
+    left = c.omega.free_symbols - {y, theta, c.barrier} - set(slots)
+    if left:
+        raise ValueError(
+            f"controller {c.name!r}: its law uses {sorted(map(str, left))}, which are neither "
+            "its features, its parameters nor the scenario's symbols"
+        )
+    pv = sp.Symbol("p")
+    args = (y, theta, c.barrier, pv) if c.barrier is not None else (y, theta, pv)
+    return _jit(sp.lambdify(args, c.omega, "math", printer=_SlotPrinter(slots)))
+
+
+def _branch(c: Controller, layout: tuple[str, ...], safety):
+    """One law's lane of the dispatch: ``(y, theta, wrapped theta, p, mem) -> (omega, ok, mem)``,
+    with what its declaration asks around the law (domain, barrier, heading, filter)."""
+    law = _compiled_law(c, layout)
+    slot = {name: i for i, name in enumerate(layout)}
+    i_dm = slot["domain_margin"]
+    wrapped = c.heading == "wrapped"
+
+    if c.at_barrier == "clip":
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def evaluate(yv, a, p):
+            bb = p[3] if yv >= 0.0 else -p[2]
+            if abs(yv) >= bb:  # at or past the barrier: the clipped law's limit there
+                return (-p[1] if yv * p[0] > 0.0 else p[1]), True
+            return law(yv, a, bb, p), False
+
+    else:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def evaluate(yv, a, p):
+            return law(yv, a, p), False
+
+    if c.safety_filter:
+        i_alpha, i_margin = (slot[par.name] for par in c.filter_parameters)
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def guard(yv, thw, w, p, mem):
+            return safety(yv, thw, w, p, mem, p[i_alpha], p[i_margin])
+
+    else:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def guard(yv, thw, w, p, mem):
+            return w, mem
+
+    half_plane = c.domain == "half_plane"
+
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def branch(yv, th, thw, p, mem):
+        if half_plane and abs(thw) >= 0.5 * math.pi - p[i_dm]:
+            return 0.0, False, mem
+        w, final = evaluate(yv, thw if wrapped else th, p)
+        if final:
+            return w, True, mem
+        w, mem = guard(yv, thw, w, p, mem)
+        return w, True, mem
+
+    return branch
+
+
+def _chain(branches):
+    """``dispatch(ctrl, ...)``: the ``ctrl``-th branch (the last for any larger index)."""
+    head = branches[0]
+    if len(branches) == 1:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def dispatch(ctrl, yv, th, thw, p, mem):
+            return head(yv, th, thw, p, mem)
+
+        return dispatch
+    rest = _chain(branches[1:])
+
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def dispatch(ctrl, yv, th, thw, p, mem):
+        if ctrl == 0:
+            return head(yv, th, thw, p, mem)
+        return rest(ctrl - 1, yv, th, thw, p, mem)
+
+    return dispatch
+
+
 @cache
-def _omega_kernel():
+def _safety_filter():
     c = compiled()
-    paper, samson, gvf, blf, ours = c["paper"], c["samson"], c["gvf"], c["blf"], c["ours"]
     b_uf, b_ur = c["bound_upper_forward"], c["bound_upper_reverse"]
     b_lf, b_lr = c["bound_lower_forward"], c["bound_lower_reverse"]
     h_uf, h_ur = c["h_upper_forward"], c["h_upper_reverse"]
@@ -160,58 +333,82 @@ def _omega_kernel():
             return hf >= hr
         return nominal_forward
 
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def safety(yv, thw, w, p, mem, alpha_, margin):
+        """The closed-form safety filter on the nominal ``w`` (Section VII): of the two barriers
+        of the limit the robot moves towards, enforce the one chosen by :func:`choose`; mem is
+        the enforced barrier (0 none, 1/2 the upper limit's forward/reverse one, 3/4 the lower
+        limit's), kept while it is above minus half the margin."""
+        w_max = p[1]
+        sv = p[0]
+        lo = p[2] + margin
+        hi = p[3] - margin
+        r = sv / w_max
+        st = math.sin(thw)
+        eps = 0.5 * margin + 1e-9  # hysteresis: half the margin
+        if st > 1e-12:  # moving towards the upper limit
+            hf = h_uf(yv, thw, lo, hi, r, alpha_, w_max)
+            hr = h_ur(yv, thw, lo, hi, r, alpha_, w_max)
+            fwd = choose(mem, 1, hf, hr, eps, w <= 0.0)
+            mem = 1 if fwd else 2
+            if fwd:
+                w = min(w, b_uf(yv, thw, lo, hi, r, alpha_, w_max))
+            else:
+                w = max(w, b_ur(yv, thw, lo, hi, r, alpha_, w_max))
+        elif st < -1e-12:  # towards the lower limit
+            hf = h_lf(yv, thw, lo, hi, r, alpha_, w_max)
+            hr = h_lr(yv, thw, lo, hi, r, alpha_, w_max)
+            fwd = choose(mem, 3, hf, hr, eps, w >= 0.0)
+            mem = 3 if fwd else 4
+            if fwd:
+                w = max(w, b_lf(yv, thw, lo, hi, r, alpha_, w_max))
+            else:
+                w = min(w, b_lr(yv, thw, lo, hi, r, alpha_, w_max))
+        return w, mem
+
+    return safety
+
+
+@cache
+def _kernel_for(laws: tuple[Controller, ...]):
+    layout = tuple(name for name, _ in _slots(laws))
+    safety = _safety_filter()
+    dispatch = _chain([_branch(c, layout, safety) for c in laws])
+
     @numba.njit(**JIT_OPTIONS)
     def omega_of(ctrl, yv, th, p, mem):
         """(omega, ok, mem): ok is False where the law is undefined (the paper's beyond
-        |theta| = pi/2); the barrier law at or beyond its barrier takes its clipped limit,
-        -sign(y s) omega_max. mem is ours' enforced barrier (0 none, 1/2 the upper limit's
-        forward/reverse one, 3/4 the lower limit's), kept while it is above -eps."""
+        |theta| = pi/2); mem is the safety filter's enforced barrier, kept across calls."""
         w_max = p[1]
-        sv = p[0]
         thw = math.atan2(math.sin(th), math.cos(th))
-        if ctrl == 0:
-            if abs(thw) >= 0.5 * math.pi - p[19]:
-                return 0.0, False, mem
-            w = paper(yv, thw, p[6], p[7], p[8], p[4], p[5], sv)
-        elif ctrl == 1:
-            w = samson(yv, th, p[9], p[10], sv)
-        elif ctrl == 2:
-            w = gvf(yv, thw, p[11], p[12], sv)
-        elif ctrl == 3:
-            bb = p[3] if yv >= 0.0 else -p[2]
-            if abs(yv) >= bb:  # at or past the barrier: the clipped law's limit there
-                return -w_max if yv * sv > 0.0 else w_max, True, mem
-            w = blf(yv, thw, p[13], p[14], bb, sv)
-        else:
-            w = ours(yv, thw, p[15], p[16], sv)
-            lo = p[2] + p[18]
-            hi = p[3] - p[18]
-            r = sv / w_max
-            st = math.sin(thw)
-            eps = 0.5 * p[18] + 1e-9  # hysteresis: half the margin
-            if st > 1e-12:  # moving towards the upper limit
-                hf = h_uf(yv, thw, lo, hi, r, p[17], w_max)
-                hr = h_ur(yv, thw, lo, hi, r, p[17], w_max)
-                fwd = choose(mem, 1, hf, hr, eps, w <= 0.0)
-                mem = 1 if fwd else 2
-                if fwd:
-                    w = min(w, b_uf(yv, thw, lo, hi, r, p[17], w_max))
-                else:
-                    w = max(w, b_ur(yv, thw, lo, hi, r, p[17], w_max))
-            elif st < -1e-12:  # towards the lower limit
-                hf = h_lf(yv, thw, lo, hi, r, p[17], w_max)
-                hr = h_lr(yv, thw, lo, hi, r, p[17], w_max)
-                fwd = choose(mem, 3, hf, hr, eps, w >= 0.0)
-                mem = 3 if fwd else 4
-                if fwd:
-                    w = max(w, b_lf(yv, thw, lo, hi, r, p[17], w_max))
-                else:
-                    w = min(w, b_lr(yv, thw, lo, hi, r, p[17], w_max))
+        w, ok, mem = dispatch(ctrl, yv, th, thw, p, mem)
+        if not ok:
+            return 0.0, False, mem
         if not math.isfinite(w):
             return 0.0, False, mem
         return min(w_max, max(-w_max, w)), True, mem
 
     return omega_of
+
+
+def kernel():
+    """The compiled input of every registered law, generated from the declarations (Eq. 14, Section VII).
+
+    The parameter layout comes from the declared names (:func:`param_names`) and the dispatch
+    from the registry: lane ``ctrl`` runs the ``ctrl``-th registered law, with the domain,
+    barrier, heading and safety filter its declaration asks for, under the actuator limit.
+
+    Returns
+    -------
+    numba function
+        ``omega_of(ctrl, y, theta, p, mem) -> (omega, ok, mem)``, compiled once per registry
+        state.
+    """
+    return _kernel_for(controllers())
+
+
+def _omega_kernel():
+    return kernel()
 
 
 def omega(ctrl: int, y_: float, theta_: float, p: np.ndarray) -> tuple[float, bool]:
@@ -220,7 +417,7 @@ def omega(ctrl: int, y_: float, theta_: float, p: np.ndarray) -> tuple[float, bo
     Parameters
     ----------
     ctrl : int
-        The controller's index in :data:`CONTROLLER_NAMES`.
+        The controller's index in :func:`controller_names`.
     y_, theta_ : float
         Offset [m] and heading [rad] (unwrapped for Samson's law; the others wrap it).
     p : numpy.ndarray

@@ -60,9 +60,13 @@ OK, UNDEFINED, NON_FINITE = 0, 1, 2
 STATUS_NAMES = ("ok", "undefined", "non_finite")
 
 
-@cache
 def _kernels():
-    omega_of = laws._omega_kernel()
+    """The two map kernels for the registered laws (compiled once per registry state)."""
+    return _kernels_for(laws.kernel())
+
+
+@cache
+def _kernels_for(omega_of):
     points = laws.compiled()["points"]
 
     @numba.njit(**JIT_OPTIONS)
@@ -269,7 +273,7 @@ def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
     Parameters
     ----------
     ctrl : numpy.ndarray
-        ``(n,)`` controller indices (:data:`.laws.CONTROLLER_NAMES`).
+        ``(n,)`` controller indices (:data:`.laws.controller_names()`).
     y0, th0 : numpy.ndarray
         ``(n,)`` initial offsets and headings.
     p : numpy.ndarray
@@ -510,7 +514,7 @@ def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
 
     rtol, atol = get_default("direction.reference_rtol"), get_default("direction.reference_atol")
     out_f, out_i, _ = run_continuous(ctrl, y0, th0, p, horizon, dt)
-    fn = laws._omega_kernel()
+    fn = laws.kernel()
     s = p[0]
     worst_state = worst_ext = 0.0
     used = 0
@@ -566,7 +570,7 @@ def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, 
     dict
         ``t, x, y, theta, omega`` arrays (shorter if the law became undefined).
     """
-    fn = laws._omega_kernel()
+    fn = laws.kernel()
     s = p[0]
     n = int(horizon / dt + 0.5)
     out = np.full((n + 1, 5), np.nan)

@@ -216,7 +216,7 @@ class DirectionStudy(Record):
         """
         res = self.noisy_maps if camera else self.maps
         per = {k: v["violation_depth"] for k, v in self.validation["controllers"].items()}
-        depth = np.array([per[name] for name in laws.CONTROLLER_NAMES])[res.ctrl]
+        depth = np.array([per[name] for name in laws.controller_names()])[res.ctrl]
         lim = self.limits
         return crossed(res, lim["y_min_effective"], lim["y_max_effective"], depth)
 
@@ -400,7 +400,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     ys, ths, Y, TH = grid_poses(y_lo, y_hi, dr.n_y, dr.n_theta)
     hu, hl = laws.barrier_values(Y, TH, y_lo, y_hi, R)
     feas = (hu > 0) & (hl > 0)
-    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n_ctrl = len(laws.controller_names())
     n = Y.size
     ctrl = np.repeat(np.arange(n_ctrl), n)
     y0, th0 = np.tile(Y, n_ctrl), np.tile(TH, n_ctrl)
@@ -422,7 +422,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     rng = np.random.default_rng(dr.seed)
     k = int(get_default("direction.validate"))
     validation: dict = {"violation_tol": tol, "controllers": {}}
-    for i, name in enumerate(laws.CONTROLLER_NAMES):
+    for i, name in enumerate(laws.controller_names()):
         lanes = np.nonzero(feas_all & (ctrl == i))[0]
         pick = np.sort(rng.choice(lanes, size=min(k, lanes.size), replace=False))
         v = maps.validate(ctrl[pick], y0[pick], th0[pick], p, dr.horizon, dr.dt)
@@ -441,7 +441,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
             scenario.s,
             validation["controllers"][name]["violation_depth"],
         )
-        for i, name in enumerate(laws.CONTROLLER_NAMES)
+        for i, name in enumerate(laws.controller_names())
     )
     # the camera's loop: noise on the two image points, latency, ours with a margin
     sn = scenario.sensor
@@ -454,7 +454,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     margin = 2 * scenario.s * (latency + 1) / frame_rate + 3 * (sigma_y + R * sigma_th)
     margin = max(margin, dr.margin)
     p_noisy = p.copy()
-    p_noisy[laws.PARAMS.index("margin")] = margin
+    p_noisy[laws.param_names().index("margin")] = margin
     settings = (frame_rate, latency, noise, scenario.spacing, dr.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
@@ -464,7 +464,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     hu2, hl2 = laws.barrier_values(Y, TH, y_lo + margin, y_hi - margin, R)
     feas_m = (hu2 > 0) & (hl2 > 0)
     noisy_rows = []
-    for i, name in enumerate(laws.CONTROLLER_NAMES):
+    for i, name in enumerate(laws.controller_names()):
         r = _subset(noisy, ctrl == i)
         depth = validation["controllers"][name]["violation_depth"]  # the arcs are exact
         viol = crossed(r, y_lo, y_hi, depth)
@@ -582,7 +582,7 @@ def _reference(scenario, p, ys, ths, y_lo, y_hi, feas2d, cont, n) -> dict:
     dr = scenario.direction
     iy = np.unique(np.linspace(0, len(ys) - 1, dr.mpc_n_y + 2).round().astype(int)[1:-1])
     it = np.unique(np.linspace(0, len(ths) - 1, dr.mpc_n_theta + 1).round().astype(int)[:-1])
-    ours = laws.CONTROLLER_NAMES.index("ours")
+    ours = laws.controller_names().index("ours")
     band_y = get_default("direction.settle_fraction") * min(-y_lo, y_hi)
     band_th = math.radians(get_default("direction.settle_heading_deg"))
     ratios, solved, asked, rows = [], 0, 0, []
@@ -629,7 +629,7 @@ def _paths(p, y_lo, y_hi, horizon, dt) -> dict:
     for label, (yy, tt) in poses.items():
         out[label] = {
             name: maps.trajectory(i, yy, tt, p, horizon, dt)
-            for i, name in enumerate(laws.CONTROLLER_NAMES)
+            for i, name in enumerate(laws.controller_names())
         }
     return out
 
@@ -663,7 +663,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
     for k in range(res.y0.size):
         w.writerow(
             [
-                laws.CONTROLLER_NAMES[res.ctrl[k]],
+                laws.controller_names()[res.ctrl[k]],
                 f"{res.y0[k]:.6g}",
                 f"{res.theta0[k]:.6g}",
                 int(study.feasible[k % n]),

@@ -59,7 +59,7 @@ def plot_direction_maps(study: DirectionStudy, camera: bool = False) -> Figure:
     res = study.noisy_maps if camera else study.maps
     ny, nt = study.grid["n_y"], study.grid["n_theta"]
     lo, hi = study.limits["y_min_effective"], study.limits["y_max_effective"]
-    names = laws.CONTROLLER_NAMES
+    names = laws.controller_names()
     fig = Figure(figsize=(3.0 * len(names), 3.4), layout="constrained")
     axes = fig.subplots(1, len(names), sharey=True)
     cmap = ListedColormap([c for _, c in _CATEGORIES])

@@ -68,6 +68,7 @@ from functools import cache
 
 import sympy as sp
 
+from .controllers import Controller, Parameter, register
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
 from .symbols import K1, K2, K3, c1, c3, f, h, lam, omega, omega_max, s, theta, y
@@ -642,3 +643,88 @@ def proofs() -> tuple[Proof, ...]:
     )
     _ = (K1, K2, K3, rho, phi)
     return tuple(out)
+
+
+def _declare() -> tuple[Controller, ...]:
+    """The built-in directed-line laws, declared once (registered in :data:`CONTROLLERS`' order)."""
+
+    def par(symbol, key, unit, doc):
+        return Parameter(symbol=symbol, key=key, unit=unit, doc=doc)
+
+    return (
+        Controller(
+            name="paper",
+            kind="directed",
+            summary=CONTROLLERS["paper"],
+            citation="the paper, Eq. (14)",
+            omega=law("paper"),
+            parameters=(
+                par(K1, "gains.K1", "", "the paper's K1"),
+                par(K2, "gains.K2", "1/s", "the paper's K2"),
+                par(K3, "gains.K3", "", "the paper's K3"),
+            ),
+            domain="half_plane",
+            equations="Eqs. (3), (5), (14)",
+        ),
+        Controller(
+            name="samson",
+            kind="directed",
+            summary=CONTROLLERS["samson"],
+            citation="C. Samson, ICARCV 1992; Micaelli and Samson, INRIA RR-2097, 1993",
+            omega=law("samson"),
+            parameters=(
+                par(k2, "direction.samson_k2", "1/m^2", "gain of y^2/2 in V"),
+                par(k3, "direction.samson_k3", "1/m", "heading damping per metre travelled"),
+            ),
+            heading="unwrapped",
+            equations="Eq. (10); Section VII",
+        ),
+        Controller(
+            name="gvf",
+            kind="directed",
+            summary=CONTROLLERS["gvf"],
+            citation="Kapitanyuk, Proskurnikov and Cao, IEEE TCST 26(4), 2018",
+            omega=law("gvf"),
+            parameters=(
+                par(k_e, "direction.gvf_ke", "1/m", "course slope"),
+                par(k_d, "direction.gvf_kd", "1/s", "heading-error gain"),
+            ),
+            equations="Eq. (10); Section VII",
+        ),
+        Controller(
+            name="blf",
+            kind="directed",
+            summary=CONTROLLERS["blf"],
+            citation="Tee, Ge and Tay, Automatica 45(4), 2009",
+            omega=law("blf"),
+            parameters=(
+                par(k_b, "direction.blf_k", "1/m", "gain of the log barrier in V"),
+                par(k_h, "direction.blf_kh", "1/s", "heading damping"),
+            ),
+            at_barrier="clip",
+            barrier=b,
+            lyapunov=(k_b / 2) * sp.log(b**2 / (b**2 - y**2)) + 1 - sp.cos(theta),
+            equations="Eq. (10); Section VII",
+        ),
+        Controller(
+            name="ours",
+            kind="directed",
+            summary=CONTROLLERS["ours"],
+            citation="this toolkit (Section VII, problem 1)",
+            omega=law("ours"),
+            parameters=(
+                par(k_e, "direction.ours_ke", "1/m", "course slope"),
+                par(k_d, "direction.ours_kd", "1/s", "heading-error gain"),
+            ),
+            safety_filter=True,
+            filter_parameters=(
+                par(alpha, "direction.ours_alpha", "1/s", "decay rate allowed to the barrier"),
+                par(sp.Symbol("margin"), "direction.margin", "m", "kept inside each limit"),
+            ),
+            equations="Eq. (10); Section VII",
+        ),
+    )
+
+
+for _c in _declare():
+    register(_c)

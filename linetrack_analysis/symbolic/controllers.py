@@ -1,0 +1,279 @@
+r"""One controller interface: a control law is a declaration, and the registry holds them.
+
+A :class:`Controller` says everything the machinery needs of a law, and nothing is wired in by
+hand elsewhere:
+
+- its ``name``, a one-line ``summary`` and a ``citation``;
+- its ``kind``, the problem it solves and so the features it reads (:data:`KINDS`): the
+  undirected line of the paper (``c1, c3``), the directed line of Section VII (``y, theta``,
+  which the image gives exactly as ``(h rho / f, phi)``), the end point (Section VII, problem 2);
+- its law(s) as sympy expressions of those features, the scenario's symbols and its own
+  parameters (``omega``; at the end point also ``s``);
+- its :class:`Parameter`\ s, each with the scenario key its value comes from (or a value of its
+  own), a unit and a one-line doc; the compiled kernels lay out their parameter arrays from
+  these names;
+- what the engine must do around the law: the heading it reads (``wrapped`` into
+  ``(-pi, pi]`` or ``unwrapped``), a ``domain`` outside which it is undefined, its behaviour at
+  a barrier, whether the closed-form safety filter guards it;
+- optionally its Lyapunov candidate.
+
+:func:`register` adds a declaration; :func:`registered` lists a kind's, in registration order
+(the built-ins first, declared beside their derivations: :mod:`.directed` for the directed
+line). The compiled dispatch of a kind is generated from that list (for the directed line,
+:func:`..direction.laws.kernel`), so a new law is one declaration and nothing else:
+:func:`extra` registers one for the length of a ``with`` block (a test's, a notebook's).
+
+This module implements no equation itself; each declaration names the ones its law implements.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from importlib import import_module
+
+import sympy as sp
+
+__all__ = [
+    "KINDS",
+    "Controller",
+    "Parameter",
+    "extra",
+    "register",
+    "registered",
+    "unregister",
+]
+
+#: The kinds of problem, the features their laws read, and the module declaring the built-ins.
+KINDS: dict[str, tuple[str, str]] = {
+    "line": ("c1, c3 (the paper's image line, Eqs. 2-5)", "linetrack_analysis.symbolic.lyapunov"),
+    "directed": (
+        "y, theta (the directed feature: h rho / f and phi; Section VII, problem 1)",
+        "linetrack_analysis.symbolic.directed",
+    ),
+    "endpoint": (
+        "p, q, theta (the end point's image; Section VII, problem 2)",
+        "linetrack_analysis.symbolic.endpoint",
+    ),
+}
+#: Headings a law may read: wrapped into (-pi, pi], or as integrated.
+HEADINGS = ("wrapped", "unwrapped")
+#: Domains: where the law is defined (``half_plane``: ``|theta| < pi/2`` less the model's margin).
+DOMAINS = (None, "half_plane")
+#: Behaviours at a lateral barrier (``clip``: at or past ``|y| = b``, ``-sign(y s) omega_max``).
+AT_BARRIER = (None, "clip")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of a law: the symbol in its expression and where its value comes from.
+
+    Attributes
+    ----------
+    symbol : sympy.Symbol
+        The symbol in the law.
+    key : str
+        The scenario key its value is read from (``gains.K2``, ``direction.samson_k2``); for a
+        law's own parameter not in any scenario table, a name of its own (``toy.k``).
+    value : float or None
+        The value where the scenario has no such key (a user's or a test's law); ``None``:
+        the scenario must give it.
+    unit : str
+        Its unit.
+    doc : str
+        One line on it.
+    """
+
+    symbol: sp.Symbol
+    key: str
+    value: float | None = None
+    unit: str = ""
+    doc: str = ""
+
+    @property
+    def name(self) -> str:
+        """The key's last part: the name of its slot in a compiled parameter array."""
+        return self.key.rsplit(".", 1)[-1]
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A control law, declared once (see the module's docstring).
+
+    Attributes
+    ----------
+    name : str
+        Unique within its kind; the name in every table.
+    kind : str
+        A key of :data:`KINDS`.
+    summary : str
+        One line on the law.
+    citation : str
+        Where it comes from.
+    omega : sympy.Expr
+        The turn rate, in the kind's features, the scenario's symbols (``s``, ``f``, ``h``,
+        ``omega_max``, ...) and the parameters' symbols.
+    parameters : tuple of Parameter
+        Its own parameters, in the order of its compiled signature.
+    s : sympy.Expr or None
+        The speed, where the kind makes it an input (the end point).
+    heading : str
+        ``wrapped`` or ``unwrapped`` (:data:`HEADINGS`).
+    domain : str or None
+        :data:`DOMAINS`.
+    at_barrier : str or None
+        :data:`AT_BARRIER`; with ``clip``, ``barrier`` is the symbol of the barrier's distance.
+    barrier : sympy.Symbol or None
+        The distance ``b`` to the barrier the law is written against (the limit on the robot's
+        side of the line).
+    safety_filter : bool
+        Guarded by the closed-form safety filter of the kind (the directed line's).
+    lyapunov : sympy.Expr or None
+        Its Lyapunov candidate, if it has one.
+    equations : str
+        The equations of the paper (or Section VII) the law implements.
+    filter_parameters : tuple of Parameter
+        The safety filter's parameters for this law (the decay rate allowed to the barrier,
+        the margin kept inside the limits), with ``safety_filter``.
+    """
+
+    name: str
+    kind: str
+    summary: str
+    citation: str
+    omega: sp.Expr
+    parameters: tuple[Parameter, ...] = ()
+    s: sp.Expr | None = None
+    heading: str = "wrapped"
+    domain: str | None = None
+    at_barrier: str | None = None
+    barrier: sp.Symbol | None = None
+    safety_filter: bool = False
+    lyapunov: sp.Expr | None = None
+    equations: str = ""
+    filter_parameters: tuple[Parameter, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(
+                f"controller {self.name!r}: kind = {self.kind!r}, not one of {list(KINDS)}"
+            )
+        if self.heading not in HEADINGS:
+            raise ValueError(
+                f"controller {self.name!r}: heading = {self.heading!r}, not one of {HEADINGS}"
+            )
+        if self.domain not in DOMAINS:
+            raise ValueError(
+                f"controller {self.name!r}: domain = {self.domain!r}, not one of {DOMAINS}"
+            )
+        if self.at_barrier not in AT_BARRIER:
+            raise ValueError(
+                f"controller {self.name!r}: at_barrier = {self.at_barrier!r}, not one of {AT_BARRIER}"
+            )
+        if (self.at_barrier is None) != (self.barrier is None):
+            raise ValueError(f"controller {self.name!r}: at_barrier and barrier go together")
+        if self.safety_filter and len(self.filter_parameters) != 2:
+            raise ValueError(f"controller {self.name!r}: the safety filter needs (alpha, margin)")
+        names = [p.name for p in (*self.parameters, *self.filter_parameters)]
+        if len(set(names)) != len(names):
+            raise ValueError(f"controller {self.name!r}: two parameters share a name ({names})")
+
+    @property
+    def parameter_symbols(self) -> tuple[sp.Symbol, ...]:
+        """The parameters' symbols, in the order of the compiled signature."""
+        return tuple(p.symbol for p in self.parameters)
+
+
+_REGISTRY: dict[str, dict[str, Controller]] = {kind: {} for kind in KINDS}
+_LOADED: set[str] = set()
+
+
+def _load_builtins(kind: str) -> None:
+    if kind not in _LOADED:
+        _LOADED.add(kind)
+        import_module(KINDS[kind][1])  # declares and registers the kind's built-in laws
+
+
+def register(controller: Controller, *, replace: bool = False) -> Controller:
+    """Add a law to the registry of its kind (no equation of its own: the law's).
+
+    Parameters
+    ----------
+    controller : Controller
+        The declaration.
+    replace : bool
+        Replace a law of the same kind and name (else that is an error).
+
+    Returns
+    -------
+    Controller
+        The declaration, for use as an expression.
+
+    Raises
+    ------
+    ValueError
+        When the name is taken and ``replace`` is false.
+    """
+    _load_builtins(controller.kind)  # the built-ins come first in every listing
+    table = _REGISTRY[controller.kind]
+    if controller.name in table and not replace:
+        raise ValueError(
+            f"controller {controller.name!r}: a {controller.kind} law of that name is registered"
+        )
+    table[controller.name] = controller
+    return controller
+
+
+def unregister(kind: str, name: str) -> None:
+    """Remove a law from the registry (no equation).
+
+    Parameters
+    ----------
+    kind, name : str
+        The law's kind and name.
+    """
+    _REGISTRY[kind].pop(name, None)
+
+
+def registered(kind: str) -> tuple[Controller, ...]:
+    """The laws of a kind, in registration order: the built-ins first (no equation).
+
+    Parameters
+    ----------
+    kind : str
+        A key of :data:`KINDS`.
+
+    Returns
+    -------
+    tuple of Controller
+        Hashable: the compiled kernels are cached on it.
+
+    Examples
+    --------
+    >>> [c.name for c in registered("directed")]
+    ['paper', 'samson', 'gvf', 'blf', 'ours']
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind = {kind!r}: not one of {list(KINDS)}")
+    _load_builtins(kind)
+    return tuple(_REGISTRY[kind].values())
+
+
+@contextlib.contextmanager
+def extra(*controllers: Controller) -> Iterator[tuple[Controller, ...]]:
+    """Register the declarations given (each a :class:`Controller`) for the length of a ``with``
+    block, then remove them (no equation).
+
+    Yields
+    ------
+    tuple of Controller
+        The same declarations.
+    """
+    for c in controllers:
+        register(c)
+    try:
+        yield controllers
+    finally:
+        for c in controllers:
+            unregister(c.kind, c.name)
