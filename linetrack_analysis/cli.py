@@ -133,19 +133,28 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
 def _margins(scenario):
     from .numeric.margins import loop_margins
 
-    fps = scenario.sensor.frame_rate if scenario.sensor is not None else None
-    return loop_margins(scenario, fps)
+    sensor = scenario.sensor
+    fps = sensor.frame_rate if sensor is not None else None
+    return loop_margins(scenario, fps, sensor.latency_frames if fps is not None else 0)
 
 
 def _print_margins(m) -> None:
-    print("the loop broken at omega, L(s) = -K (sI - A0)^-1 B:")
+    d = m.latency_frames
+    print(
+        "the loop broken at omega, L(s) = -K (sI - A0)^-1 B"
+        + (f"; as it runs, with its latency, z^-{d} L(z):" if m.with_latency else ":")
+    )
+    fps = f"sampled at {m.frame_rate:g} fps" if m.frame_rate else ""
     for label, mg in (
         ("continuous", m.continuous),
-        (f"sampled at {m.frame_rate:g} fps" if m.frame_rate else "", m.discrete),
+        (f"{fps}, no latency" if m.with_latency else fps, m.discrete),
+        (f"{fps}, latency {d} frame{'' if d == 1 else 's'} (as it runs)", m.with_latency),
     ):
         if mg is None:
             continue
         gm = "infinite" if mg.gain_margin is None else f"{mg.gain_margin:.4g}"
+        if mg.gain_margin is None and "unstable" in mg.undefined.get("gain_margin", ""):
+            gm = "none (unstable)"
         pm = "none" if mg.phase_margin_deg is None else f"{mg.phase_margin_deg:.4g} deg"
         dm = "none" if mg.delay_margin_s is None else f"{1000 * mg.delay_margin_s:.4g} ms"
         frames = "" if mg.delay_margin_frames is None else f" ({mg.delay_margin_frames:.3g} frames)"

@@ -31,10 +31,14 @@ RANGES: dict[str, tuple[float, float]] = {
     "sensor.fov_deg": (1e-3, 179.999),
     "sensor.principal_point": (0.0, 1e6),
     "sensor.frame_rate": (1e-3, 1e6),
+    # a camera's pipeline holds a few frames; 100 keeps design.delay_safety x the latency within
+    # the delay search's robustness.max_delay_frames
+    "sensor.latency_frames": (0, 100),
     "sensor.noise_px": (0.0, 1e3),
     "design.zeta": (1e-3, 1e3),
     "design.settling_time": (1e-6, 1e5),
-    "design.omega_max": (1e-9, 1e9),
+    # 1e-3 rad/s (a turn in 100 min) is slower than any robot's actuator
+    "design.omega_max": (1e-3, 1e9),
     "robot.s": (-100.0, 100.0),
     "limits.y_min": (-1e6, 1e6),
     "limits.y_max": (-1e6, 1e6),

@@ -264,3 +264,104 @@ def test_the_sampled_gain_margin_is_where_the_loop_goes_unstable():
     for factor, stable in ((0.99, True), (1.01, False)):
         closed = ct.feedback(factor * gm * loop, 1)
         assert (np.max(np.abs(ct.poles(closed))) < 1) == stable
+
+
+def _designed_example(zeta=1.0, wn=1.664):
+    robot = load_scenario(EXAMPLE)
+    k = design.gains_for(zeta, wn, robot.f, robot.h, robot.s)
+    return scenario_from_dict({**_example_dict(), "gains": {"K1": k[0], "K2": k[1], "K3": k[2]}})
+
+
+@settings(max_examples=15, deadline=None)
+@given(zeta=st.floats(1.0, 3.0), wn=st.floats(0.3, 4.0))
+def test_the_margins_read_with_zero_latency_are_the_latency_free_ones(zeta, wn):
+    sc = _designed_example(zeta, wn)
+    free = margins.loop_margins(sc, 30.0).discrete
+    grid = margins._delayed_margins(sc, 30.0, 0, free.gain_crossover)  # the path with latency
+    for key in ("gain_margin", "phase_margin_deg", "gain_crossover", "delay_margin_s"):
+        a, b = getattr(free, key), getattr(grid, key)
+        assert (a is None) == (b is None), key
+        if a is not None:
+            assert math.isclose(a, b, rel_tol=1e-6), (key, a, b)
+
+
+@settings(max_examples=15, deadline=None)
+@given(zeta=st.floats(1.0, 3.0), wn=st.floats(0.3, 4.0), d=st.integers(1, 6))
+def test_the_latency_takes_its_own_length_off_the_delay_margin(zeta, wn, d):
+    """|z^-d| = 1 on the unit circle: same crossover, PM less d wgc T, delay margin less d T."""
+    sc = _designed_example(zeta, wn)
+    m = margins.loop_margins(sc, 30.0, d)
+    free, late = m.discrete, m.with_latency
+    assert m.latency_frames == d
+    assert math.isclose(late.gain_crossover, free.gain_crossover, rel_tol=1e-6)
+    assert math.isclose(late.delay_margin_s + d / 30.0, free.delay_margin_s, rel_tol=1e-6)
+    shift = math.degrees(d * free.gain_crossover / 30.0)
+    assert math.isclose(late.phase_margin_deg + shift, free.phase_margin_deg, rel_tol=1e-6)
+    # and the loop as it runs tolerates about that much more latency (bisected on the latency
+    # itself, through the hold): PM / wgc is the frequency-domain figure, close while wgc T is small
+    exact = sampling.max_stable_delay_seconds(sc, 30.0) - d / 30.0
+    if free.gain_crossover / 30.0 > 0.25:
+        return
+    if late.delay_margin_s > 0:
+        assert math.isclose(late.delay_margin_s, exact, rel_tol=0.03, abs_tol=2e-3), (
+            late.delay_margin_s,
+            exact,
+        )
+    else:
+        assert exact <= 2e-3  # unstable with its latency (or on the edge)
+
+
+def test_the_margins_with_latency_are_where_the_loop_with_latency_goes_unstable():
+    import control as ct
+
+    sc = _designed_example()
+    late = margins.loop_margins(sc, 30.0, 1).with_latency
+    loop = margins.loop_transfer(sc, 30.0, 1)
+    # the closed loop of z^-1 L(z) is the sampled loop with one frame of latency
+    np.testing.assert_allclose(
+        np.sort_complex(ct.poles(ct.feedback(loop, 1))),
+        np.sort_complex(ct.poles(sampling.discrete_loop(sc, 1 / 30.0, 1))),
+        atol=1e-9,
+    )
+    for factor, stable in ((0.99, True), (1.01, False)):
+        closed = ct.feedback(factor * late.gain_margin * loop, 1)
+        assert (np.max(np.abs(ct.poles(closed))) < 1) == stable
+    # an independent sweep of L(e^{jwT}) e^{-jwT} from the matrices (no python-control)
+    from scipy.linalg import expm
+
+    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
+    T = 1 / 30.0
+    aug = np.zeros((3, 3))
+    aug[:2, :2], aug[:2, 2:] = A0 * T, B * T
+    e = expm(aug)
+    Ad, Bd = e[:2, :2], e[:2, 2:]
+    w = np.linspace(1e-3, np.pi / T, 200_001)
+    z = np.exp(1j * w * T)
+    zI = z[:, None, None] * np.eye(2) - Ad
+    resp = -(K @ np.linalg.solve(zI, np.broadcast_to(Bd, (w.size, 2, 1))))[:, 0, 0]
+    resp = resp / z  # one frame of latency
+
+    def crossing(g, k):  # where g changes sign between w[k] and w[k + 1], linearly
+        return w[k] - g[k] * (w[k + 1] - w[k]) / (g[k + 1] - g[k])
+
+    mag = np.abs(resp) - 1
+    i = np.flatnonzero(np.diff(np.sign(mag)))[0]
+    wgc = crossing(mag, i)
+    pm = 180.0 - abs(math.degrees(np.angle(resp[i])))  # above -180 deg
+    assert math.isclose(late.gain_crossover, wgc, rel_tol=1e-6)
+    assert math.isclose(late.delay_margin_s, math.radians(pm) / wgc, rel_tol=1e-3)
+    j = [k for k in np.flatnonzero(np.diff(np.sign(resp.imag))) if resp.real[k] < 0]
+    gm = min(1 / abs(resp[k]) for k in j)
+    assert math.isclose(late.gain_margin, gm, rel_tol=1e-4)
+
+
+def test_linearize_prints_the_margins_of_the_loop_as_it_runs(capsys):
+    import json
+
+    assert main(["linearize", "--scenario", str(EXAMPLE), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["margins"]
+    assert m["latency_frames"] == 1 and m["with_latency"] is not None
+    assert main(["linearize", "--scenario", str(EXAMPLE)]) == 0
+    assert "latency 1 frame (as it runs)" in capsys.readouterr().out
+    assert main(["linearize", "--json"]) == 0  # no sensor: no latency
+    assert json.loads(capsys.readouterr().out)["margins"]["with_latency"] is None

@@ -11,19 +11,35 @@ seconds and in frames. With a frame rate, the plant is also sampled with a
 zero-order hold, and the discrete loop's margins are given beside the
 continuous ones (MATLAB's ``allmargin`` reports the same figures).
 
+A camera with a latency of :math:`d` frames runs the loop
+:math:`L_d(z) = z^{-d} L(z)`, and its margins are given too. On the unit
+circle :math:`|z^{-d}| = 1`, so :math:`L_d` has the gain crossovers of
+:math:`L`, its phase margin is :math:`PM - d\,\omega_{gc} T` and its delay
+margin is :math:`PM/\omega_{gc} - d T`: the latency-free delay margin less
+the latency, exactly. The gain margin moves with the phase crossovers and is
+computed. python-control's polynomial method loses its roots at a high
+degree of :math:`z`, so these margins are read by ``control.stability_margins``
+from the frequency response of :math:`L_d` (an interpolating ``FRD``) on a
+grid below the Nyquist frequency of at most
+``2000 + 200 (d + 1)`` frequencies, fine enough that :math:`z^{-d}` turns by
+less than :math:`\pi/200` between neighbours.
+
 Examples
 --------
 >>> from linetrack_analysis.numeric.scenario import paper_scenario
 >>> m = loop_margins(paper_scenario(), frame_rate=30.0)
 >>> round(m.continuous.phase_margin_deg, 2), round(m.discrete.delay_margin_s, 4)
 (88.41, 0.0326)
+>>> late = loop_margins(paper_scenario(), frame_rate=30.0, latency_frames=1).with_latency
+>>> round(late.delay_margin_s, 4)  # one frame (33.3 ms) of latency: unstable
+-0.0008
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -75,15 +91,23 @@ class LoopMargins(Record):
     continuous : Margins
         Of :math:`L(s)`.
     discrete : Margins or None
-        Of the loop sampled with a zero-order hold at the frame rate.
+        Of the loop sampled with a zero-order hold at the frame rate, without latency.
+    latency_frames : int
+        The camera's latency :math:`d` [frames].
+    with_latency : Margins or None
+        Of the loop as it runs, :math:`z^{-d} L(z)`: sampled, with the latency
+        (None without a frame rate or without latency). Negative phase and
+        delay margins mean that the loop is unstable with its latency.
     """
 
     frame_rate: float | None
     continuous: Margins
     discrete: Margins | None
+    latency_frames: int = 0
+    with_latency: Margins | None = None
 
 
-def loop_transfer(sc: Scenario, frame_rate: float | None = None):
+def loop_transfer(sc: Scenario, frame_rate: float | None = None, latency_frames: int = 0):
     """The loop transfer function broken at omega, :math:`L = -K(sI - A_0)^{-1}B` (Eqs. 11 + 14).
 
     Parameters
@@ -92,6 +116,9 @@ def loop_transfer(sc: Scenario, frame_rate: float | None = None):
         Gains, ``f``, ``h``, ``s``.
     frame_rate : float, optional
         Sample the plant with a zero-order hold at this rate.
+    latency_frames : int
+        With a frame rate: the latency :math:`d` [frames], the loop
+        :math:`z^{-d} L(z)` (``d`` more states, a shift register).
 
     Returns
     -------
@@ -103,11 +130,54 @@ def loop_transfer(sc: Scenario, frame_rate: float | None = None):
     A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
     loop = ct.ss(A0, B, -K, np.zeros((1, 1)))
     if frame_rate is None:
+        if latency_frames:
+            raise ValueError(f"latency_frames = {latency_frames!r}: needs a frame rate")
         return loop
-    return ct.sample_system(loop, 1.0 / frame_rate, method="zoh")
+    sampled = ct.sample_system(loop, 1.0 / frame_rate, method="zoh")
+    if not latency_frames:
+        return sampled
+    d = int(latency_frames)
+    shift = np.eye(d, k=-1)  # x_{k+1} = shift x_k + e_1 u_k, y_k = x_k[d-1] = u_{k-d}
+    first = np.zeros((d, 1))
+    first[0, 0] = 1.0
+    last = np.zeros((1, d))
+    last[0, -1] = 1.0
+    delay = ct.ss(shift, first, last, np.zeros((1, 1)), 1.0 / frame_rate)
+    return ct.series(delay, sampled)
 
 
-def _margins(loop, frame_rate: float | None) -> Margins:
+def _delayed_margins(
+    sc: Scenario, frame_rate: float, latency_frames: int, gain_crossover: float | None
+) -> Margins:
+    """Margins of :math:`z^{-d} L(z)` from its frequency response on a grid (see the module)."""
+    import control as ct
+
+    period = 1.0 / frame_rate
+    d = int(latency_frames)
+    free = loop_transfer(sc, frame_rate)
+    nyquist = math.pi / period
+    wgc = gain_crossover  # that of L, and so of z^-d L
+    low = 1e-4 * wgc if wgc is not None and 0 < wgc < nyquist else 1e-6 * nyquist
+    omega = np.unique(
+        np.concatenate(
+            [
+                np.geomspace(low, nyquist, 2000),
+                np.linspace(0.0, nyquist, 200 * (d + 1) + 1)[1:],
+            ]
+        )
+    )
+    z = np.exp(1j * omega * period)
+    resp = np.asarray(free(z)).reshape(-1) * z ** (-d)  # L(z) z^-d, exact on the grid
+    frd = ct.frd(resp, omega, smooth=True)
+    m = _margins(frd, frame_rate, at_nyquist=complex(free(-1.0)) * (-1.0) ** d)
+    closed = ct.feedback(loop_transfer(sc, frame_rate, d), 1)
+    if np.max(np.abs(ct.poles(closed))) >= 1.0:  # no gain margin of an unstable loop
+        why = {**m.undefined, "gain_margin": f"the loop is unstable with its latency of {d} frames"}
+        m = replace(m, gain_margin=None, undefined=why)
+    return m
+
+
+def _margins(loop, frame_rate: float | None, at_nyquist: complex | None = None) -> Margins:
     import control as ct
 
     # the plant's two integrators make the phase -180 deg as omega -> 0: not a margin, so
@@ -120,10 +190,11 @@ def _margins(loop, frame_rate: float | None) -> Margins:
     candidates = [
         float(g) for g, w in zip(np.atleast_1d(gms), np.atleast_1d(wpcs), strict=True) if w > low
     ]
-    if (
-        loop.isdtime()
-    ):  # python-control's polynomial method misses a crossing at the Nyquist frequency
+    if at_nyquist is None and loop.isdtime():
         at_nyquist = complex(loop(-1.0))
+    if at_nyquist is not None:
+        # python-control's polynomial method (and a grid ending there) misses a crossing at the
+        # Nyquist frequency
         if at_nyquist.real < 0 and abs(at_nyquist.imag) <= 1e-9 * abs(at_nyquist):
             candidates.append(1.0 / abs(at_nyquist))
     upper = [g for g in candidates if g > 1.0 and np.isfinite(g)]
@@ -145,7 +216,9 @@ def _margins(loop, frame_rate: float | None) -> Margins:
     return Margins(gain, phase, cross, delay, frames, why)
 
 
-def loop_margins(sc: Scenario, frame_rate: float | None = None) -> LoopMargins:
+def loop_margins(
+    sc: Scenario, frame_rate: float | None = None, latency_frames: int = 0
+) -> LoopMargins:
     """Gain, phase and delay margins of the loop broken at omega (Eqs. 11 + 14 linearised).
 
     Parameters
@@ -154,16 +227,23 @@ def loop_margins(sc: Scenario, frame_rate: float | None = None) -> LoopMargins:
         Gains, ``f``, ``h``, ``s``.
     frame_rate : float, optional
         The camera's frame rate: adds the sampled loop and the margins in frames.
+    latency_frames : int
+        The camera's latency :math:`d` [frames]: with a frame rate and
+        ``d > 0``, adds the margins of the loop as it runs, :math:`z^{-d} L(z)`.
 
     Returns
     -------
     LoopMargins
-        The continuous and the sampled loop's margins.
+        The continuous and the sampled loop's margins, without and with the latency.
     """
+    discrete = None if frame_rate is None else _margins(loop_transfer(sc, frame_rate), frame_rate)
+    late = None
+    if discrete is not None and latency_frames > 0:
+        late = _delayed_margins(sc, frame_rate, latency_frames, discrete.gain_crossover)
     return LoopMargins(
         frame_rate=frame_rate,
         continuous=_margins(loop_transfer(sc), frame_rate),
-        discrete=None
-        if frame_rate is None
-        else _margins(loop_transfer(sc, frame_rate), frame_rate),
+        discrete=discrete,
+        latency_frames=int(latency_frames) if frame_rate is not None else 0,
+        with_latency=late,
     )

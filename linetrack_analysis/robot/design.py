@@ -13,8 +13,10 @@ the 2 % band within the target time from the slowest of the stated poses
 (bisection), then checks the constraints a robot adds, and where one binds
 lowers :math:`\omega_n` (or raises :math:`\zeta`) to the best compromise:
 
-- latency: the sampled loop at the frame rate must keep a delay margin of
-  ``design.delay_safety`` times the latency (:func:`..robustness.sampling.max_stable_delay_seconds`);
+- latency: the largest latency the sampled loop at the frame rate tolerates (the delay
+  margin of the loop *without* its latency, :func:`..robustness.sampling.max_stable_delay_seconds`)
+  must be at least ``design.delay_safety`` times the camera's latency; equivalently, the loop as it
+  runs, with its latency, keeps a delay margin of ``design.delay_safety - 1`` times the latency;
 - saturation: the peak ``|omega|`` from every pose must stay within ``omega_max``;
 - no crossing: the overshoot of ``y`` at most ``sweep.overshoot_tol`` (raise :math:`\zeta`);
 - the line in view: both points of Eq. (6) inside the image from every pose
@@ -232,7 +234,19 @@ def design(sc: Scenario) -> DesignResult:
     Raises
     ------
     DesignError
-        When the scenario has no ``[design]`` table.
+        When the scenario has no ``[design]`` table, or its sampled loop's longest
+        look would take more than ``robustness.max_frames`` frames.
+
+    Notes
+    -----
+    The work is bounded: each bisection (``omega_n`` for the settling target, for the
+    latency and for ``omega_max``, and ``zeta`` for no crossing) stops at ``margins.rtol``
+    within a bracket of at most a factor 4096, 10^4 or 20, so after at most 14 steps
+    (and never more than 200); the latency's steps are one stability check each
+    (:func:`..robustness.sampling.stable_with_latency`); the largest stable latency takes at
+    most ``2 ceil(log2(robustness.max_delay_frames)) + 2`` checks
+    (:func:`..robustness.sampling.max_stable_delay`) and a bisection to ``margins.rtol``;
+    each sampled verdict looks at most ``outcome.max_look`` horizons.
     """
     t = sc.design
     if t is None:
@@ -248,6 +262,16 @@ def design(sc: Scenario) -> DesignResult:
     base = replace(sc, horizon=horizon, dt=min(sc.dt, t.settling_time / 200))
     fps = sc.sensor.frame_rate if sc.sensor else None
     latency = sc.sensor.latency_frames if sc.sensor else 0
+    if fps is not None:  # the longest look of a sampled verdict, in frames
+        frames = fps * horizon * get_default("outcome.max_look")
+        if frames > get_default("robustness.max_frames"):
+            raise DesignError(
+                f"sensor.frame_rate = {fps!r}: over the design's horizon of {horizon:g} s "
+                f"(simulation.horizon, at least design.horizon_factor x design.settling_time) a "
+                f"sampled verdict looks at up to outcome.max_look = "
+                f"{get_default('outcome.max_look'):g} horizons, {frames:.3g} frames, more than "
+                f"robustness.max_frames = {get_default('robustness.max_frames')}"
+            )
     zeta = t.zeta
 
     def worst(zeta_: float, wn: float) -> list[_Run]:
@@ -271,9 +295,11 @@ def design(sc: Scenario) -> DesignResult:
     if fps is not None and latency > 0:
         need = get_default("design.delay_safety") * latency / fps
 
-        def delay_ok(w: float) -> bool:
-            m = sampling.max_stable_delay_seconds(_at(base, zeta, w), fps)
-            return m is not None and m >= need
+        def delay_ok(w: float) -> bool:  # one stability check per step of the bisection
+            sc_w = _at(base, zeta, w)
+            return sampling.stable_sampled(sc_w, 1 / fps, 0) and sampling.stable_with_latency(
+                sc_w, 1 / fps, need
+            )
 
         if not delay_ok(wn):
             wn = bisect_boundary(delay_ok, wn, wn / 1e4, log=True)[1]
@@ -297,7 +323,7 @@ def design(sc: Scenario) -> DesignResult:
     designed = _at(sc, zeta, wn)
     runs = worst(zeta, wn)
     rows = _verdict(designed, base, t, runs, poses, fps, latency, zeta, wn, wn_target, tol)
-    m = loop_margins(designed, fps)
+    m = loop_margins(designed, fps, latency)
     a = sc.f * abs(sc.s) / sc.h
     return DesignResult(
         K1=designed.K1,
@@ -345,17 +371,24 @@ def _verdict(designed, base, t: DesignTargets, runs, poses, fps, latency, zeta, 
             + f"; the constraints allow omega_n = {wn:.3g} rad/s, not {wn_target:.3g}",
         )
     if fps is not None:
+        # the largest stable latency, i.e. the delay margin of the loop without its latency; the
+        # loop as it runs (with the latency) keeps that less the latency
         margin = sampling.max_stable_delay_seconds(designed, fps)
         need = latency / fps
+        safety = get_default("design.delay_safety")
+        capped = margin is not None and margin >= (
+            get_default("robustness.max_delay_frames") + 1
+        ) / fps * (1 - 1e-9)
+        at_least = ">= " if capped else ""
         rows.append(
             VerdictRow(
                 f"latency {latency} frame{'' if latency == 1 else 's'} at {fps:g} fps ({1000 * need:.3g} ms)",
-                f"delay margin >= {get_default('design.delay_safety'):g} x latency",
+                f"delay margin of the loop without latency >= {safety:g} x latency",
                 "unstable at this frame rate"
                 if margin is None
-                else f"delay margin {1000 * margin:.3g} ms",
-                margin is not None
-                and margin >= get_default("design.delay_safety") * need * (1 - 1e-3),
+                else f"{at_least}{1000 * margin:.3g} ms; with the latency "
+                f"{at_least}{1000 * (margin - need):.3g} ms",
+                margin is not None and margin >= safety * need * (1 - 1e-3),
             )
         )
         outs = []

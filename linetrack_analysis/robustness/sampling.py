@@ -39,6 +39,7 @@ __all__ = [
     "sampled_verdict",
     "sampling_analysis",
     "stable_sampled",
+    "stable_with_latency",
 ]
 
 
@@ -155,13 +156,38 @@ def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
         return None
 
     def stable(tau: float) -> bool:
-        return bool(np.max(np.abs(np.linalg.eigvals(delayed_loop_matrix(sc, period, tau)))) < 1)
+        return stable_with_latency(sc, period, tau)
 
     lo, hi = frames * period, (frames + 1) * period
     if stable(hi):  # stable at the search limit of max_stable_delay
         return hi
     _, ok = bisect_boundary(stable, hi, max(lo, 1e-9 * period), log=False)
     return ok
+
+
+def stable_with_latency(sc: Scenario, period: float, delay_s: float) -> bool:
+    """Whether the sampled, linearised Eqs. (11) + (14) with ``delay_s`` seconds of latency is stable.
+
+    One stability check: every eigenvalue of :func:`delayed_loop_matrix`
+    strictly inside the unit circle. The loop has one gain crossover, so this
+    is also whether its largest stable latency is at least ``delay_s``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The loop.
+    period : float
+        The frame period [s].
+    delay_s : float
+        The latency [s], ``>= 0``.
+
+    Returns
+    -------
+    bool
+        Asymptotically stable.
+    """
+    M = delayed_loop_matrix(sc, period, delay_s)
+    return bool(np.max(np.abs(np.linalg.eigvals(M))) < 1)
 
 
 def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
@@ -189,6 +215,15 @@ def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
 def max_stable_delay(sc: Scenario, frame_rate: float) -> int | None:
     """The largest whole-frame latency the linearised sampled Eqs. (11) + (14) tolerates.
 
+    The loop (11) + (14) has one gain crossover, so a latency that keeps it
+    stable keeps every shorter one stable too: the search doubles the latency
+    until the loop is unstable (or the search limit is reached), then bisects
+    between the last stable and the first unstable latency. That is at most
+    ``2 ceil(log2(robustness.max_delay_frames)) + 2`` stability checks
+    (:func:`stable_sampled`), each on a matrix of at most
+    ``robustness.max_delay_frames + 2`` rows, where a scan frame by frame
+    would take ``robustness.max_delay_frames`` checks.
+
     Parameters
     ----------
     sc : Scenario
@@ -199,16 +234,27 @@ def max_stable_delay(sc: Scenario, frame_rate: float) -> int | None:
     Returns
     -------
     int or None
-        Frames (searched up to ``robustness.max_delay_frames``); None when the
-        loop is unstable even without delay.
+        Frames (searched up to ``robustness.max_delay_frames``: that value
+        means "at least"); None when the loop is unstable even without delay.
     """
     period = 1.0 / frame_rate
     if not stable_sampled(sc, period, 0):
         return None
-    d = 0
-    while d < get_default("robustness.max_delay_frames") and stable_sampled(sc, period, d + 1):
-        d += 1
-    return d
+    top = int(get_default("robustness.max_delay_frames"))
+    ok, bad = 0, 1
+    while bad <= top and stable_sampled(sc, period, bad):
+        ok, bad = bad, 2 * bad
+    if bad > top:
+        if ok == top or stable_sampled(sc, period, top):
+            return top
+        bad = top
+    while bad - ok > 1:  # stable at ok, unstable at bad
+        mid = (ok + bad) // 2
+        if stable_sampled(sc, period, mid):
+            ok = mid
+        else:
+            bad = mid
+    return ok
 
 
 def min_stable_frame_rate(sc: Scenario) -> float | None:
