@@ -36,7 +36,7 @@ def main() -> None:
     P = rng.uniform(rect[0], rect[1], m)
     Q = rng.uniform(rect[2], rect[3], m)
     TH = rng.uniform(-math.pi, math.pi, m)
-    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n_ctrl = len(laws.controller_names())
     ctrl = np.repeat(np.arange(n_ctrl), m)
     p0, q0, th0 = np.tile(P, n_ctrl), np.tile(Q, n_ctrl), np.tile(TH, n_ctrl)
     n = p0.size
@@ -67,7 +67,7 @@ def main() -> None:
     med = {k: float(np.median(v)) for k, v in times.items()}
     for k, v in med.items():
         print(f"{k}_seconds ({n} loops, {horizon:g} s, median of 3): {v:.3f}")
-    for i, name in enumerate(laws.CONTROLLER_NAMES):
+    for i, name in enumerate(laws.controller_names()):
         sel = ctrl == i
         t0 = time.perf_counter()
         maps.run_continuous(ctrl[sel], p0[sel], q0[sel], th0[sel], prm, horizon, ep.dt)

@@ -1,12 +1,13 @@
 """One controller interface: a law is one declaration, and the machinery takes it as it is.
 
-A toy directed-line law is declared here and nowhere else (no module of the package is
+A toy directed-line law and a toy end-point law are declared here and nowhere else (no module of the package is
 edited for it): the compiled dispatch, the parameter layout, the maps and the whole
-directed-line study take it, and it leaves the registry as it found it.
+study of their kind take them, and it leaves the registry as it found it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -17,9 +18,11 @@ from hypothesis import strategies as st
 
 from linetrack_analysis.direction import laws, maps
 from linetrack_analysis.direction.study import run_direction
+from linetrack_analysis.endpoint import laws as endpoint_laws
 from linetrack_analysis.numeric.scenario import scenario_from_dict
 from linetrack_analysis.publish.results import direction_scenario
 from linetrack_analysis.symbolic import controllers as C
+from linetrack_analysis.symbolic import endpoint as endpoint_sym
 from linetrack_analysis.symbolic.symbols import omega_max, s, theta, y
 
 k_y, k_t = sp.symbols("k_y k_t", positive=True)
@@ -46,7 +49,7 @@ def test_the_built_ins_are_declarations_in_table_order():
     layout = laws.param_names()
     assert layout[: len(laws.BASE_PARAMS)] == laws.BASE_PARAMS and layout[-1] == "domain_margin"
     for c in C.registered("directed"):
-        for par in (*c.parameters, *c.filter_parameters):
+        for par in (*c.parameters, *c.engine_parameters):
             assert par.name in layout
 
 
@@ -122,3 +125,68 @@ def test_declarations_are_checked():
     with pytest.raises(ValueError, match="registered"):
         C.register(C.Controller(name="ours", kind="directed", summary="", citation="", omega=y))
     _ = omega_max
+
+
+k_s, k_w = sp.symbols("k_s k_w", positive=True)
+#: A toy end-point law: back away from E at the distance's rate, turning towards it (it loses
+#: E from the image at once: cheap, and nothing like the built-ins).
+TOY_ENDPOINT = C.Controller(
+    name="toy",
+    kind="endpoint",
+    summary="s = -k_s rho, omega = k_w sin(alpha)",
+    citation="a test",
+    omega=k_w * sp.sin(endpoint_sym.alpha),  # continuous where the bearing wraps
+    s=-k_s * endpoint_sym.rho,
+    features=(endpoint_sym.rho, endpoint_sym.alpha, endpoint_sym.beta),
+    parameters=(
+        C.Parameter(k_s, "toy.k_s", value=1.0, unit="1/s"),
+        C.Parameter(k_w, "toy.k_w", value=2.0, unit="1/s"),
+    ),
+)
+
+
+def test_the_end_point_built_ins_are_declarations_in_table_order():
+    assert [c.name for c in C.registered("endpoint")] == ["siegwart", "corke", "aicardi", "ours"]
+    assert endpoint_laws.controller_names() == ("siegwart", "corke", "aicardi", "ours")
+    assert endpoint_laws.param_names()[: len(endpoint_laws.BASE_PARAMS)] == (
+        endpoint_laws.BASE_PARAMS
+    )
+    assert endpoint_laws.hybrid_lanes() == (False, False, False, True)
+
+
+@settings(max_examples=60, deadline=None)
+@given(pp=st.floats(-0.5, 0.5), qq=st.floats(-0.5, 0.5), ph=st.floats(-4.0, 4.0))
+def test_the_generated_end_point_kernel_computes_the_declared_law(pp, qq, ph):
+    from linetrack_analysis.publish.results import endpoint_scenario
+
+    sc = endpoint_scenario()
+    with C.extra(TOY_ENDPOINT):
+        ctrl = endpoint_laws.controller_names().index("toy")
+        prm = endpoint_laws.parameters(sc, (0.1, 0.4, -0.2, 0.2))
+        s_, w_, _ = endpoint_laws.inputs(ctrl, pp, qq, ph, prm)
+        e_ = math.sqrt(pp * pp + qq * qq)  # as the kernel: 0 where the squares underflow
+        al = math.atan2(-qq, pp) if e_ > 0 else 0.0
+        s_want, w_want = -1.0 * e_, 2.0 * math.sin(al)
+        scale = 1.0  # the common factor into |s| <= s_max, |omega| <= omega_max
+        if abs(s_want) > prm[0]:
+            scale = prm[0] / abs(s_want)
+        if abs(w_want) * scale > prm[1]:
+            scale = prm[1] / abs(w_want)
+        assert s_ == pytest.approx(s_want * scale, rel=1e-12, abs=1e-15)
+        assert w_ == pytest.approx(w_want * scale, rel=1e-12, abs=1e-15)
+    assert "toy" not in endpoint_laws.controller_names()
+
+
+def test_the_end_point_study_takes_the_toy_law_with_nothing_else_edited():
+    from linetrack_analysis.endpoint.study import run_endpoint
+    from linetrack_analysis.publish.results import endpoint_scenario
+
+    base = endpoint_scenario()
+    scenario = dataclasses.replace(
+        base,
+        endpoint=dataclasses.replace(base.endpoint, n_u=4, n_v=2, n_theta=4, mpc_samples=1),
+    )
+    with C.extra(TOY_ENDPOINT):
+        study = run_endpoint(scenario)
+    assert [r.name for r in study.controllers] == ["siegwart", "corke", "aicardi", "ours", "toy"]
+    assert [r.name for r in study.noisy][-1] == "toy"

@@ -155,7 +155,7 @@ def _starts(rect, n, seed):
 def test_ours_parks_never_loses_e_and_never_reverses(setup):
     _, rect, prm = setup
     p0, q0, th0 = _starts(rect, 400, 1)
-    ours = laws.CONTROLLER_NAMES.index("ours")
+    ours = laws.controller_names().index("ours")
     r = maps.run_map(np.full(p0.size, ours), p0, q0, th0, prm, 20.0, dt=0.02)
     assert (r.outcome == "parked").all()
     assert (r.fov_margin >= 0).all() and (r.reversals == 0).all()
@@ -168,13 +168,13 @@ def test_above_the_fov_bound_ours_can_lose_e(setup):
     b = max(-rect[2], rect[3])
     lam_max = float(sym.fov_rate_limit().subs({sym.k: prm[16], sym.a: a, sym.b: b}))
     fast = prm.copy()
-    fast[laws.PARAMS.index("ours_lambda")] = 4 * lam_max
+    fast[laws.param_names().index("ours_lambda")] = 4 * lam_max
     fast[0] = fast[1] = 1e6  # no scaling, so the law itself is tested
     n = 200
     th0 = np.linspace(-math.pi, math.pi, n, endpoint=False)
     p0 = np.full(n, 0.98 * rect[1])
     q0 = np.full(n, 0.98 * rect[3])
-    ours = laws.CONTROLLER_NAMES.index("ours")
+    ours = laws.controller_names().index("ours")
     r = maps.run_map(np.full(n, ours), p0, q0, th0, fast, 10.0, dt=0.002)
     assert (r.outcome == "lost").any()
     r_ok = maps.run_map(np.full(n, ours), p0, q0, th0, prm, 10.0, dt=0.002)
@@ -184,7 +184,7 @@ def test_above_the_fov_bound_ours_can_lose_e(setup):
 def test_rk4_matches_dop853(setup):
     _, rect, prm = setup
     p0, q0, th0 = _starts(rect, 3, 2)
-    for c in range(len(laws.CONTROLLER_NAMES)):
+    for c in range(len(laws.controller_names())):
         v = maps.validate(np.full(3, c), p0, q0, th0, prm, 10.0, 0.02)
         assert v["max_position_error"] < 1e-3 and v["max_heading_error"] < 1e-3
         assert v["max_margin_error"] < 1e-3
@@ -206,7 +206,7 @@ def test_camera_loop_is_independent_of_chunks(setup, monkeypatch):
 def test_noise_keeps_the_polar_laws_from_parking_but_not_ours(setup):
     _, rect, prm = setup
     p0, q0, th0 = _starts(rect, 40, 4)
-    for c, name in enumerate(laws.CONTROLLER_NAMES):
+    for c, name in enumerate(laws.controller_names()):
         clean = maps.run_map(
             np.full(40, c), p0 * 0.5, q0 * 0.5, th0, prm, 20.0, sampled=(30.0, 1, 0.0, 0.1, 1)
         )
@@ -294,3 +294,16 @@ def test_going_on_from_a_record_equals_one_longer_run(setup):
         assert np.array_equal(whole[0][ok], rest[0][ok]) and np.array_equal(
             whole[1][ok], rest[1][ok]
         )
+
+
+def test_a_start_with_the_end_point_under_the_image_centre_is_not_validated(setup):
+    # odd n_u and n_v put E at the image centre, where its bearing is undefined: the laws' turn
+    # rate jumps with it, and the adaptive reference ground on without end before this was caught
+    _, _, prm = setup
+    n = len(laws.controller_names())
+    zero = np.zeros(n)
+    ctrl = np.arange(n)
+    val = maps.validate(ctrl, zero, zero, np.full(n, 0.3), prm, 2.0, 0.02)
+    assert val["lanes"] == 0
+    near = np.full(n, 0.05)
+    assert maps.validate(ctrl, near, zero, np.full(n, 0.3), prm, 2.0, 0.02)["lanes"] == n

@@ -32,10 +32,10 @@ from functools import cache
 import numba
 import numpy as np
 import sympy as sp
-from sympy.printing.pycode import PythonCodePrinter
 
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
+from ..numeric.slots import lambdify_slots
 from ..symbolic import directed as d
 from ..symbolic.controllers import Controller, registered
 from ..symbolic.geometry import project_floor_point
@@ -94,7 +94,7 @@ def _slots(laws: tuple[Controller, ...]) -> tuple[tuple[str, str], ...]:
     """``(slot name, scenario key)`` of every slot, in layout order (names unique)."""
     out: dict[str, str] = {name: name for name in BASE_PARAMS}
     for c in laws:
-        for par in (*c.parameters, *c.filter_parameters):
+        for par in (*c.parameters, *c.engine_parameters):
             if out.get(par.name, par.key) != par.key:
                 raise ValueError(
                     f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
@@ -160,7 +160,7 @@ def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
         "h": scenario.h,
     }
     declared = {
-        par.key: par.value for c in controllers() for par in (*c.parameters, *c.filter_parameters)
+        par.key: par.value for c in controllers() for par in (*c.parameters, *c.engine_parameters)
     }
     return np.array(
         [
@@ -199,45 +199,14 @@ def compiled():
     return out
 
 
-class _SlotPrinter(PythonCodePrinter):
-    """``lambdify``'s printer for ``modules="math"``, printing each slotted symbol as ``p[i]``.
-
-    The expression keeps its own symbols, so its terms print in the same order as with the
-    symbols as arguments: the compiled arithmetic is the same, bit for bit.
-    """
-
-    def __init__(self, slots: dict[sp.Symbol, int]):
-        super().__init__(
-            {
-                "fully_qualified_modules": False,
-                "inline": True,
-                "allow_unknown_functions": True,
-                "user_functions": {},
-            }
-        )
-        self._slots = slots
-
-    def _print_Symbol(self, expr):
-        if expr in self._slots:
-            return f"p[{self._slots[expr]}]"
-        return super()._print_Symbol(expr)
-
-
 def _compiled_law(c: Controller, layout: tuple[str, ...]):
     """The law of a declaration as a numba function ``(y, theta[, b], p)``: every symbol but the
     features (and the barrier's distance) read from its slot of the parameter array."""
     slot = {name: i for i, name in enumerate(layout)}
     slots = {sym: slot[name] for sym, name in _SCENARIO_SYMBOLS.items()}
     slots |= {par.symbol: slot[par.name] for par in c.parameters}
-    left = c.omega.free_symbols - {y, theta, c.barrier} - set(slots)
-    if left:
-        raise ValueError(
-            f"controller {c.name!r}: its law uses {sorted(map(str, left))}, which are neither "
-            "its features, its parameters nor the scenario's symbols"
-        )
-    pv = sp.Symbol("p")
-    args = (y, theta, c.barrier, pv) if c.barrier is not None else (y, theta, pv)
-    return _jit(sp.lambdify(args, c.omega, "math", printer=_SlotPrinter(slots)))
+    features = (y, theta, c.barrier) if c.barrier is not None else (y, theta)
+    return lambdify_slots(features, c.omega, slots, name=c.name)
 
 
 def _branch(c: Controller, layout: tuple[str, ...], safety):
@@ -264,7 +233,7 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
             return law(yv, a, p), False
 
     if c.safety_filter:
-        i_alpha, i_margin = (slot[par.name] for par in c.filter_parameters)
+        i_alpha, i_margin = (slot[par.name] for par in c.engine_parameters)
 
         @numba.njit(inline="always", **JIT_OPTIONS)
         def guard(yv, thw, w, p, mem):

@@ -1,18 +1,28 @@
-r"""The end-point laws, compiled: lambdified from :mod:`..symbolic.endpoint` into numba.
+r"""The end-point laws, compiled: generated from their declarations (:mod:`..symbolic.endpoint`).
 
-One kernel, :func:`inputs_kernel`, gives every controller's ``(s, omega)``
-from the image features ``(p, q, phi)`` (the end point ahead of and to the
-right of the robot, in metres on the floor, and the line's direction), with
-a small integer memory per lane: the textbook law's direction of travel
-(fixed at the start, as the book prescribes), ours' mode (approach or
-spin, with a hysteresis of a factor 2 on the park radius) and the spin's
-direction, chosen once when the spin starts (the shorter way round) and
-kept while the heading is more than 90 degrees off: near the reversed
-heading, noise on the measured heading would otherwise flip the turn every
-frame and hold the robot there. Both inputs are
-then scaled by one common factor into ``|s| <= s_max``,
-``|omega| <= omega_max``: the system has no drift, so the path is kept
-(proof ``driftless``).
+Every law is declared once (:class:`..symbolic.controllers.Controller`, kind ``endpoint``: the
+textbook polar law with the book's and with Corke's gains, Aicardi et al.'s, ours) and
+registered. From the registry, :func:`inputs_kernel` generates one kernel giving every law's
+``(s, omega)`` from the image features ``(p, q, phi)`` (the end point ahead of and to the
+right of the robot, in metres on the floor, and the line's direction): each law is
+``lambdify``-ed with its parameters read from their slots of one array (laid out from the
+declared names, :func:`param_names`), fed the features it declares from the kind's menu
+(the distance ``rho = e`` of E, its bearing ``alpha``, ``beta = -theta - alpha``, Aicardi's
+``theta_A = alpha + theta``, ``sigma = sign(p)``), and wrapped in the mechanism its declaration
+asks for, with a small integer memory per lane:
+
+- ``reverse_when_behind`` (the textbook law): the direction of travel, fixed at the start as
+  the book prescribes (backwards, the robot's back as its front, when E starts behind);
+- ``hybrid = "approach_spin"`` (ours): the approach, then, within the park radius (with a
+  hysteresis of a factor 2), a spin in place; the spin's direction is chosen once when the
+  spin starts (the shorter way round) and kept while the heading is more than 90 degrees off:
+  near the reversed heading, noise on the measured heading would otherwise flip the turn every
+  frame and hold the robot there.
+
+Both inputs are then scaled by one common factor into ``|s| <= s_max``,
+``|omega| <= omega_max``: the system has no drift, so the path is kept (proof ``driftless``).
+A law registered later (:func:`..symbolic.controllers.extra`) runs in the maps with nothing
+else edited.
 
 It builds on Eqs. (1) and (10).
 """
@@ -28,21 +38,86 @@ import sympy as sp
 
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
+from ..numeric.slots import lambdify_slots
 from ..symbolic import endpoint as sym
+from ..symbolic.controllers import Controller, registered
 
-__all__ = ["CONTROLLER_NAMES", "PARAMS", "inputs", "inputs_kernel", "parameters"]
+__all__ = [
+    "BASE_PARAMS",
+    "compiled",
+    "controller_names",
+    "controllers",
+    "hybrid_lanes",
+    "inputs",
+    "inputs_kernel",
+    "param_names",
+    "parameters",
+    "park_radius_slot",
+]
 
-CONTROLLER_NAMES = tuple(sym.CONTROLLERS)
-#: The layout of the parameter vector of every kernel.
-PARAMS = (
-    "s_max", "omega_max", "f_over_h", "p_min", "p_max", "q_min", "q_max",
-    "siegwart_k_rho", "siegwart_k_alpha", "siegwart_k_beta",
-    "corke_k_rho", "corke_k_alpha", "corke_k_beta",
-    "aicardi_gamma", "aicardi_k", "aicardi_h",
-    "ours_k", "ours_lambda", "ours_k_theta", "park_radius",
-)  # fmt: skip
+#: The slots every parameter vector starts with (the limits, the camera, the image on the floor);
+#: the laws' own parameters follow (:func:`param_names`).
+BASE_PARAMS: tuple[str, ...] = (
+    "s_max",
+    "omega_max",
+    "f_over_h",
+    "p_min",
+    "p_max",
+    "q_min",
+    "q_max",
+)
 MEM_FORWARD, MEM_BACKWARD = 1, 2  # the textbook law's direction
 MEM_APPROACH, MEM_SPIN, MEM_SPIN_BACK = 1, 2, 3  # ours' mode: the spin turns left, or right
+#: The features a law may declare, and the engine's name for each.
+_FEATURES = {sym.rho: "e", sym.e: "e", sym.alpha: "alpha", sym.beta: "beta", sym.th_a: "theta_A"}
+_FEATURES |= {sym.sigma: "sigma"}
+
+
+def controllers() -> tuple[Controller, ...]:
+    """The registered end-point laws, in table order (no equation: each declares its own).
+
+    Returns
+    -------
+    tuple of Controller
+        :func:`..symbolic.controllers.registered` of kind ``endpoint``.
+    """
+    return registered("endpoint")
+
+
+def controller_names() -> tuple[str, ...]:
+    """The registered laws' names, in index order: a lane's ``ctrl`` indexes this (no equation).
+
+    Returns
+    -------
+    tuple of str
+        The names.
+    """
+    return tuple(c.name for c in controllers())
+
+
+def _slots(laws: tuple[Controller, ...]) -> tuple[tuple[str, str], ...]:
+    out: dict[str, str] = {name: name for name in BASE_PARAMS}
+    for c in laws:
+        for par in (*c.parameters, *c.engine_parameters):
+            if out.get(par.name, par.key) != par.key:
+                raise ValueError(
+                    f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
+                    f"of {out[par.name]!r}"
+                )
+            out[par.name] = par.key
+    return tuple(out.items())
+
+
+def param_names() -> tuple[str, ...]:
+    """The layout of the parameter vector of every kernel, from the declarations (no equation).
+
+    Returns
+    -------
+    tuple of str
+        :data:`BASE_PARAMS`, then each law's parameters and engine parameters in registration
+        order (a name shared by two laws is one slot).
+    """
+    return tuple(name for name, _ in _slots(controllers()))
 
 
 def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> np.ndarray:
@@ -58,11 +133,11 @@ def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> n
     Returns
     -------
     numpy.ndarray
-        In the order of :data:`PARAMS`.
+        In the order of :func:`param_names`.
     """
     ep, lim = scenario.endpoint, scenario.limits
     assert lim is not None and lim.s_max is not None
-    values = {
+    base = {
         "s_max": lim.s_max,
         "omega_max": lim.omega_max,
         "f_over_h": scenario.f / scenario.h,
@@ -70,9 +145,23 @@ def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> n
         "p_max": rect[1],
         "q_min": rect[2],
         "q_max": rect[3],
-        **{k: getattr(ep, k) for k in PARAMS[7:]},
     }
-    return np.array([float(values[k]) for k in PARAMS])
+    declared = {
+        par.key: par.value for c in controllers() for par in (*c.parameters, *c.engine_parameters)
+    }
+
+    def value(key: str) -> float:
+        table, _, name = key.partition(".")
+        holder = {"endpoint": ep, "limits": lim, "gains": scenario}.get(table)
+        if holder is not None and hasattr(holder, name):
+            return float(getattr(holder, name))
+        if declared.get(key) is None:
+            raise KeyError(f"{key}: the scenario has no such key and its law gives no value")
+        return float(declared[key])  # type: ignore[arg-type]
+
+    return np.array(
+        [float(base[name]) if name in base else value(key) for name, key in _slots(controllers())]
+    )
 
 
 @numba.njit(**JIT_OPTIONS)
@@ -87,7 +176,9 @@ def _compile(args, exprs):
 
 @cache
 def compiled():
-    """Each law of :mod:`..symbolic.endpoint` as a numba function (no equation typed twice).
+    """Each built-in law of :mod:`..symbolic.endpoint` as a numba function, its gains as arguments.
+
+    For tests and plots; the kernel compiles the declarations themselves (:func:`inputs_kernel`).
 
     Returns
     -------
@@ -110,59 +201,151 @@ def compiled():
     }
 
 
-@cache
-def inputs_kernel():
-    """The compiled ``inputs(ctrl, p, q, phi, prm, mem, update) -> (s, omega, mem)`` (Eqs. 1, 10).
+@numba.njit(**JIT_OPTIONS)
+def _wrap(a):
+    return math.atan2(math.sin(a), math.cos(a))
 
-    Returns
-    -------
-    numba function
-        ``update`` lets the memory change (at the start of a step or a frame).
-    """
-    c = compiled()
-    textbook, aicardi, approach, spin = c["textbook"], c["aicardi"], c["approach"], c["spin"]
 
-    @numba.njit(**JIT_OPTIONS)
-    def wrap(a):
-        return math.atan2(math.sin(a), math.cos(a))
+def _feature(symbol: sp.Symbol, name: str):
+    """The engine's value of one declared feature: ``f(e, alpha, al, th, pp)`` (alpha possibly
+    reversed, al the bearing as measured)."""
+    which = _FEATURES.get(symbol)
+    if which is None:
+        raise ValueError(
+            f"controller {name!r}: feature {symbol} is not one the end point's engine gives "
+            f"({sorted({str(k) for k in _FEATURES})})"
+        )
+    if which == "e":
 
-    @numba.njit(**JIT_OPTIONS)
-    def inputs(ctrl, pp, qq, phi, prm, mem, update):
-        e = math.sqrt(pp * pp + qq * qq)
-        al = math.atan2(-qq, pp) if e > 0.0 else 0.0
-        th = wrap(phi)
-        if ctrl <= 1:  # the textbook law, the book's or Corke's gains
-            base = 7 + 3 * ctrl
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def fe(e, a_, al, th, pp):
+            return e
+
+    elif which == "alpha":
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def fe(e, a_, al, th, pp):
+            return a_
+
+    elif which == "beta":
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def fe(e, a_, al, th, pp):
+            return _wrap(-th - a_)
+
+    elif which == "theta_A":
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def fe(e, a_, al, th, pp):
+            return _wrap(al + th)
+
+    else:  # sigma
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def fe(e, a_, al, th, pp):
+            return 1.0 if pp >= 0.0 else -1.0
+
+    return fe
+
+
+def _branch(c: Controller, layout: tuple[str, ...]):
+    """One law's lane: ``(e, al, th, pp, prm, mem, update) -> (s, omega, mem)`` before scaling."""
+    if len(c.features) != 3:
+        raise ValueError(f"controller {c.name!r}: an end-point law reads three features")
+    slot = {name: i for i, name in enumerate(layout)}
+    slots = {par.symbol: slot[par.name] for par in c.parameters}
+    law = lambdify_slots(
+        c.features, (c.s, c.omega), slots, name=c.name, functions={"sinc": _sinc}, cse=True
+    )
+    f1, f2, f3 = (_feature(x, c.name) for x in c.features)
+
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def evaluate(e, a_, al, th, pp, prm):
+        return law(f1(e, a_, al, th, pp), f2(e, a_, al, th, pp), f3(e, a_, al, th, pp), prm)
+
+    if c.reverse_when_behind:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def branch(e, al, th, pp, prm, mem, update):
             if mem == 0:
                 mem = MEM_FORWARD if abs(al) <= 0.5 * math.pi else MEM_BACKWARD
             if mem == MEM_FORWARD:
                 a_ = al
                 sign = 1.0
             else:  # drive backwards: the robot's back is its front
-                a_ = wrap(al + math.pi)
+                a_ = _wrap(al + math.pi)
                 sign = -1.0
-            b_ = wrap(-th - a_)
-            v, w = textbook(e, a_, b_, prm[base], prm[base + 1], prm[base + 2])
-            s = sign * v
-        elif ctrl == 2:
-            s, w = aicardi(e, al, wrap(al + th), prm[13], prm[14], prm[15])
-        else:
+            v, w = evaluate(e, a_, al, th, pp, prm)
+            return sign * v, w, mem
+
+    elif c.hybrid == "approach_spin":
+        phi = sym.phi
+        spin = lambdify_slots(
+            (phi,), c.spin, slots, name=c.name, functions={"sinc": _sinc}, cse=True
+        )
+        i_r = slot[c.engine_parameters[0].name]
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def branch(e, al, th, pp, prm, mem, update):
             if mem == 0:
                 mem = MEM_APPROACH
             if update:
-                if mem == MEM_APPROACH and e <= prm[19]:
+                if mem == MEM_APPROACH and e <= prm[i_r]:
                     # the spin's direction, chosen once: the shorter way round
                     mem = MEM_SPIN if th <= 0.0 else MEM_SPIN_BACK
-                elif mem != MEM_APPROACH and e > 2.0 * prm[19]:
+                elif mem != MEM_APPROACH and e > 2.0 * prm[i_r]:
                     mem = MEM_APPROACH
             if mem == MEM_APPROACH:
-                s, w = approach(e, al, 1.0 if pp >= 0.0 else -1.0, prm[16], prm[17])
+                s, w = evaluate(e, al, al, th, pp, prm)
             else:
                 s = 0.0
                 if abs(th) <= 0.5 * math.pi:
-                    w = spin(th, prm[18])
+                    w = spin(th, prm)
                 else:  # keep turning the chosen way: noise at the reversed heading cannot flip it
-                    w = prm[18] * abs(th) * (1.0 if mem == MEM_SPIN else -1.0)
+                    w = spin(-abs(th), prm) if mem == MEM_SPIN else spin(abs(th), prm)
+            return s, w, mem
+
+    else:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def branch(e, al, th, pp, prm, mem, update):
+            s, w = evaluate(e, al, al, th, pp, prm)
+            return s, w, mem
+
+    return branch
+
+
+def _chain(branches):
+    head = branches[0]
+    if len(branches) == 1:
+
+        @numba.njit(inline="always", **JIT_OPTIONS)
+        def dispatch(ctrl, e, al, th, pp, prm, mem, update):
+            return head(e, al, th, pp, prm, mem, update)
+
+        return dispatch
+    rest = _chain(branches[1:])
+
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def dispatch(ctrl, e, al, th, pp, prm, mem, update):
+        if ctrl == 0:
+            return head(e, al, th, pp, prm, mem, update)
+        return rest(ctrl - 1, e, al, th, pp, prm, mem, update)
+
+    return dispatch
+
+
+@cache
+def _kernel_for(laws: tuple[Controller, ...]):
+    layout = tuple(name for name, _ in _slots(laws))
+    dispatch = _chain([_branch(c, layout) for c in laws])
+
+    @numba.njit(**JIT_OPTIONS)
+    def inputs(ctrl, pp, qq, phi, prm, mem, update):
+        e = math.sqrt(pp * pp + qq * qq)
+        al = math.atan2(-qq, pp) if e > 0.0 else 0.0
+        th = _wrap(phi)
+        s, w, mem = dispatch(ctrl, e, al, th, pp, prm, mem, update)
         scale = 1.0
         if abs(s) * scale > prm[0]:
             scale = prm[0] / abs(s)
@@ -173,13 +356,50 @@ def inputs_kernel():
     return inputs
 
 
+def inputs_kernel():
+    """The compiled ``inputs(ctrl, p, q, phi, prm, mem, update) -> (s, omega, mem)`` (Eqs. 1, 10).
+
+    Generated from the registered declarations: lane ``ctrl`` runs the ``ctrl``-th law with the
+    features and the mechanism it declares, then the common scaling.
+
+    Returns
+    -------
+    numba function
+        ``update`` lets the memory change (at the start of a step or a frame); compiled once
+        per registry state.
+    """
+    return _kernel_for(controllers())
+
+
+def hybrid_lanes() -> tuple[bool, ...]:
+    """Per law, whether it approaches then spins in place (its memory starts the spin; no equation).
+
+    Returns
+    -------
+    tuple of bool
+        In index order.
+    """
+    return tuple(c.hybrid == "approach_spin" for c in controllers())
+
+
+def park_radius_slot() -> int:
+    """The parameter slot of the park radius (no equation).
+
+    Returns
+    -------
+    int
+        Its index in :func:`param_names`.
+    """
+    return param_names().index("park_radius")
+
+
 def inputs(ctrl: int, p: float, q: float, phi: float, prm: np.ndarray, mem: int = 0):
     """One controller's inputs from the image features, for tests and plots (Eqs. 1, 10).
 
     Parameters
     ----------
     ctrl : int
-        Index into :data:`CONTROLLER_NAMES`.
+        Index into :func:`controller_names`.
     p, q, phi : float
         The end point ahead of and to the right of the robot [m], the heading [rad].
     prm : numpy.ndarray

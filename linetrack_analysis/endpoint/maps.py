@@ -45,10 +45,13 @@ STATUS_NAMES = ("ok", "lost", "non_finite")
 _NF, _NI = 9, 3
 
 
-@cache
 def _kernels():
-    inputs = laws.inputs_kernel()
+    """The two map kernels for the registered laws (compiled once per registry state)."""
+    return _kernels_for(laws.inputs_kernel())
 
+
+@cache
+def _kernels_for(inputs):
     @numba.njit(**JIT_OPTIONS)
     def margin(pp, qq, prm):
         """Signed distance of E inside the image rectangle (negative: outside)."""
@@ -292,7 +295,7 @@ def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None
     Parameters
     ----------
     ctrl : numpy.ndarray
-        ``(n,)`` controller indices (:data:`.laws.CONTROLLER_NAMES`).
+        ``(n,)`` controller indices (:data:`.laws.controller_names()`).
     p0, q0, th0 : numpy.ndarray
         ``(n,)`` the end point ahead and to the right [m], the heading [rad].
     prm : numpy.ndarray
@@ -546,11 +549,16 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
     atol = get_default("endpoint.reference_atol")
     out_f, out_i = run_continuous(ctrl, p0, q0, th0, prm, horizon, dt)
     fn = laws.inputs_kernel()
-    ours = laws.CONTROLLER_NAMES.index("ours")
+    hybrid = laws.hybrid_lanes()
+    radius = prm[laws.park_radius_slot()] if any(hybrid) else 0.0
     worst_pos = worst_head = worst_margin = 0.0
     used = 0
     for k in range(len(p0)):
         if out_i[k, 0] != OK:
+            continue
+        if p0[k] == 0.0 and q0[k] == 0.0:
+            # E under the image centre: its bearing is undefined there, and the laws that use it
+            # turn at a rate that jumps with it; an adaptive reference would grind without end
             continue
         c = int(ctrl[k])
         _s, _w, mem0 = fn(c, p0[k], q0[k], th0[k], prm, 0, True)
@@ -561,13 +569,13 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
             return [-s - w * z[1], w * z[0], w]
 
         def reach(_t, z):
-            return math.hypot(z[0], z[1]) - prm[19]
+            return math.hypot(z[0], z[1]) - radius
 
         reach.terminal = True
         reach.direction = -1
         z, t0, low = np.array([p0[k], q0[k], th0[k]]), 0.0, np.inf
         while True:
-            events = reach if (c == ours and mem[0] == laws.MEM_APPROACH) else None
+            events = reach if (hybrid[c] and mem[0] == laws.MEM_APPROACH) else None
             sol = solve_ivp(
                 rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol,
                 dense_output=True, events=events,

@@ -175,7 +175,7 @@ class EndpointStudy(Record):
         )  # fmt: skip
         behind = res.p0 < 0
         out = {}
-        for i, name in enumerate(laws.CONTROLLER_NAMES):
+        for i, name in enumerate(laws.controller_names()):
             part = slice(i * n, (i + 1) * n)
             lost = res.outcome[part] == "lost"
             out[name] = {
@@ -324,7 +324,7 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     U, Vv, TH = np.meshgrid(us, vs, ths, indexing="ij")
     k = scenario.h / scenario.f
     P, Q, TH = (U * k).ravel(), (Vv * k).ravel(), TH.ravel()
-    n_ctrl = len(laws.CONTROLLER_NAMES)
+    n_ctrl = len(laws.controller_names())
     n = P.size
     ctrl = np.repeat(np.arange(n_ctrl), n)
     p0, q0, th0 = np.tile(P, n_ctrl), np.tile(Q, n_ctrl), np.tile(TH, n_ctrl)
@@ -343,7 +343,7 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     rng = np.random.default_rng(ep.seed)
     m = int(get_default("endpoint.validate"))
     validation: dict = {"controllers": {}}
-    for i, name in enumerate(laws.CONTROLLER_NAMES):
+    for i, name in enumerate(laws.controller_names()):
         lanes = np.nonzero(ctrl == i)[0]
         pick = np.sort(rng.choice(lanes, size=min(m, lanes.size), replace=False))
         validation["controllers"][name] = maps.validate(
@@ -359,7 +359,7 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
         < 0.1 * math.radians(get_default("endpoint.park_heading_deg"))
     )
     rows = tuple(
-        _figures(name, _subset(cont, ctrl == i)) for i, name in enumerate(laws.CONTROLLER_NAMES)
+        _figures(name, _subset(cont, ctrl == i)) for i, name in enumerate(laws.controller_names())
     )
     fps = float(sn.frame_rate or 0.0)
     settings = (fps, sn.latency_frames, sn.noise_px, ep.line_length, ep.seed)
@@ -369,7 +369,7 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     )
     t_noisy = time.perf_counter() - t0
     noisy_rows = tuple(
-        _figures(name, _subset(noisy, ctrl == i)) for i, name in enumerate(laws.CONTROLLER_NAMES)
+        _figures(name, _subset(noisy, ctrl == i)) for i, name in enumerate(laws.controller_names())
     )
     reference = _reference(scenario, prm, rect, cont, n, P, Q, TH)
     paths = _paths(prm, rect, ep.horizon, ep.dt)
@@ -432,7 +432,7 @@ def _rate(ep, lim, rect) -> dict:
 
 def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
     ep = scenario.endpoint
-    ours = laws.CONTROLLER_NAMES.index("ours")
+    ours = laws.controller_names().index("ours")
     rng = np.random.default_rng(ep.seed + 1)
     pick = np.sort(rng.choice(n, size=min(ep.mpc_samples, n), replace=False))
     park_d = get_default("endpoint.park_distance")
@@ -445,7 +445,7 @@ def _reference(scenario, prm, rect, cont, n, P, Q, TH) -> dict:
         if t_ours is not None:
             tr = maps.trajectory(ours, P[j], Q[j], TH[j], prm, t_ours + ep.dt, ep.dt)
             guess = tr
-            inside = np.nonzero(np.hypot(tr["p"], tr["q"]) <= prm[19])[0]
+            inside = np.nonzero(np.hypot(tr["p"], tr["q"]) <= prm[laws.park_radius_slot()])[0]
             t_reach = float(tr["t"][inside[0]]) if inside.size else None
         best = least_time(
             P[j], Q[j], TH[j], s_max=prm[0], omega_max=prm[1], rect=rect,
@@ -486,7 +486,7 @@ def _paths(prm, rect, horizon, dt) -> dict:
     return {
         label: {
             name: maps.trajectory(i, pp, qq, th, prm, horizon, dt)
-            for i, name in enumerate(laws.CONTROLLER_NAMES)
+            for i, name in enumerate(laws.controller_names())
         }
         for label, (pp, qq, th) in starts.items()
     }
@@ -519,7 +519,7 @@ def write_maps_csv(study: EndpointStudy, path) -> None:
     for k in range(res.p0.size):
         w.writerow(
             [
-                laws.CONTROLLER_NAMES[res.ctrl[k]],
+                laws.controller_names()[res.ctrl[k]],
                 f"{res.p0[k]:.6g}",
                 f"{res.q0[k]:.6g}",
                 f"{res.theta0[k]:.6g}",

@@ -43,7 +43,7 @@ def plot_endpoint_maps(study: EndpointStudy, camera: bool = False) -> Figure:
     g, img = study.grid, study.image
     nu, nv, nt = g["n_u"], g["n_v"], g["n_theta"]
     n = nu * nv * nt
-    names = laws.CONTROLLER_NAMES
+    names = laws.controller_names()
     fig = Figure(figsize=(3.0 * len(names), 3.2), layout="constrained")
     axes = fig.subplots(1, len(names), sharey=True)
     scale = float(study.params[2])  # f/h [px/m]

@@ -63,6 +63,8 @@ HEADINGS = ("wrapped", "unwrapped")
 DOMAINS = (None, "half_plane")
 #: Behaviours at a lateral barrier (``clip``: at or past ``|y| = b``, ``-sign(y s) omega_max``).
 AT_BARRIER = (None, "clip")
+#: Hybrid modes (``approach_spin``: the law, then a spin in place near the goal).
+HYBRIDS = (None, "approach_spin")
 
 
 @dataclass(frozen=True)
@@ -133,9 +135,22 @@ class Controller:
         Its Lyapunov candidate, if it has one.
     equations : str
         The equations of the paper (or Section VII) the law implements.
-    filter_parameters : tuple of Parameter
-        The safety filter's parameters for this law (the decay rate allowed to the barrier,
-        the margin kept inside the limits), with ``safety_filter``.
+    engine_parameters : tuple of Parameter
+        What the engine's mechanism around the law reads: with ``safety_filter``, the decay
+        rate allowed to the barrier and the margin kept inside the limits; with
+        ``hybrid = "approach_spin"``, the park radius.
+    features : tuple of sympy.Symbol
+        The order of the law's feature arguments, from the kind's menu (the directed line:
+        ``y, theta``; the end point: the distance ``rho`` or ``e`` of E, its bearing ``alpha``,
+        ``beta = -theta - alpha``, Aicardi's ``theta_A = alpha + theta``, ``sigma = sign(p)``).
+    reverse_when_behind : bool
+        At the end point: drive backwards, the robot's back as its front, when E starts behind
+        (the textbook law's direction, fixed at the start).
+    hybrid : str or None
+        :data:`HYBRIDS`: ``approach_spin`` approaches with the law, then, within the park
+        radius, turns in place with ``spin`` (the shorter way round, kept past a right angle).
+    spin : sympy.Expr or None
+        With ``approach_spin``: the turn rate in place, in the wrapped heading ``phi``.
     """
 
     name: str
@@ -152,7 +167,11 @@ class Controller:
     safety_filter: bool = False
     lyapunov: sp.Expr | None = None
     equations: str = ""
-    filter_parameters: tuple[Parameter, ...] = ()
+    engine_parameters: tuple[Parameter, ...] = ()
+    features: tuple[sp.Symbol, ...] = ()
+    reverse_when_behind: bool = False
+    hybrid: str | None = None
+    spin: sp.Expr | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -173,9 +192,21 @@ class Controller:
             )
         if (self.at_barrier is None) != (self.barrier is None):
             raise ValueError(f"controller {self.name!r}: at_barrier and barrier go together")
-        if self.safety_filter and len(self.filter_parameters) != 2:
+        if self.safety_filter and len(self.engine_parameters) != 2:
             raise ValueError(f"controller {self.name!r}: the safety filter needs (alpha, margin)")
-        names = [p.name for p in (*self.parameters, *self.filter_parameters)]
+        if self.hybrid not in HYBRIDS:
+            raise ValueError(
+                f"controller {self.name!r}: hybrid = {self.hybrid!r}, not one of {HYBRIDS}"
+            )
+        if self.hybrid == "approach_spin" and (
+            self.spin is None or len(self.engine_parameters) != 1
+        ):
+            raise ValueError(
+                f"controller {self.name!r}: approach_spin needs spin and (park_radius,)"
+            )
+        if self.kind == "endpoint" and self.s is None:
+            raise ValueError(f"controller {self.name!r}: an end-point law gives s as well as omega")
+        names = [p.name for p in (*self.parameters, *self.engine_parameters)]
         if len(set(names)) != len(names):
             raise ValueError(f"controller {self.name!r}: two parameters share a name ({names})")
 

@@ -717,7 +717,7 @@ def _declare() -> tuple[Controller, ...]:
                 par(k_d, "direction.ours_kd", "1/s", "heading-error gain"),
             ),
             safety_filter=True,
-            filter_parameters=(
+            engine_parameters=(
                 par(alpha, "direction.ours_alpha", "1/s", "decay rate allowed to the barrier"),
                 par(sp.Symbol("margin"), "direction.margin", "m", "kept inside each limit"),
             ),

@@ -66,6 +66,7 @@ from functools import cache
 
 import sympy as sp
 
+from .controllers import Controller, Parameter, register
 from .directed import Proof, directed_feature
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
@@ -567,3 +568,79 @@ def proofs() -> tuple[Proof, ...]:
         spin,
     )
     return tuple(out)
+
+
+def _declare() -> tuple[Controller, ...]:
+    """The built-in end-point laws, declared once (registered in :data:`CONTROLLERS`' order)."""
+
+    def par(symbol, key, unit, doc):
+        return Parameter(symbol=symbol, key=key, unit=unit, doc=doc)
+
+    v_tb, w_tb = textbook_law()
+    u_a, w_a = aicardi_law()
+    s_o, w_o = ours_approach()
+
+    def textbook(name: str, who: str, citation: str) -> Controller:
+        return Controller(
+            name=name,
+            kind="endpoint",
+            summary=CONTROLLERS[name],
+            citation=citation,
+            omega=w_tb,
+            s=v_tb,
+            features=(rho, alpha, beta),
+            parameters=(
+                par(k_rho, f"endpoint.{name}_k_rho", "1/s", f"{who}: k_rho"),
+                par(k_alpha, f"endpoint.{name}_k_alpha", "1/s", f"{who}: k_alpha"),
+                par(k_beta, f"endpoint.{name}_k_beta", "1/s", f"{who}: k_beta"),
+            ),
+            reverse_when_behind=True,
+            equations="Eq. (10); Section VII, problem 2",
+        )
+
+    return (
+        textbook("siegwart", "the book's gains", "Siegwart and Nourbakhsh, sec. 3.6"),
+        textbook(
+            "corke", "Corke's gains", "P. Corke, Robotics, Vision and Control, 'drive to a pose'"
+        ),
+        Controller(
+            name="aicardi",
+            kind="endpoint",
+            summary=CONTROLLERS["aicardi"],
+            citation="Aicardi, Casalino, Bicchi and Balestrino, IEEE RAM 2(1), 1995",
+            omega=w_a,
+            s=u_a,
+            features=(rho, alpha, th_a),
+            parameters=(
+                par(gamma, "endpoint.aicardi_gamma", "1/s", "u = gamma e cos(alpha)"),
+                par(k_a, "endpoint.aicardi_k", "1/s", "bearing gain"),
+                par(h_a, "endpoint.aicardi_h", "", "weight of theta_A^2 in V"),
+            ),
+            lyapunov=(lam_a * rho**2 + alpha**2 + h_a * th_a**2) / 2,
+            equations="Eq. (10); Section VII, problem 2",
+        ),
+        Controller(
+            name="ours",
+            kind="endpoint",
+            summary=CONTROLLERS["ours"],
+            citation="this toolkit (Section VII, problem 2)",
+            omega=w_o,
+            s=s_o,
+            features=(e, alpha, sigma),
+            parameters=(
+                par(k, "endpoint.ours_k", "1/s", "s = k p, the distance's rate"),
+                par(lam, "endpoint.ours_lambda", "1/s", "the bearing's rate"),
+                par(k_theta, "endpoint.ours_k_theta", "1/s", "the spin's heading gain"),
+            ),
+            hybrid="approach_spin",
+            spin=ours_spin(),
+            engine_parameters=(
+                par(sp.Symbol("park_radius"), "endpoint.park_radius", "m", "spin within it"),
+            ),
+            equations="Eqs. (1), (10); Section VII, problem 2",
+        ),
+    )
+
+
+for _c in _declare():
+    register(_c)
