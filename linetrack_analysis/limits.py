@@ -25,7 +25,10 @@ RANGES: dict[str, tuple[float, float]] = {
     "camera.f": (1e-6, 1e6),
     "camera.h": (1e-6, 1e6),
     "camera.spacing": (1e-6, 1e6),
-    "sensor.focal_px": (1e-3, 1e7),
+    "sensor.resolution": (1, 100_000),
+    # the focal length in pixels becomes camera.f: its range lies inside camera.f's, and a focal
+    # length derived from focal_mm / pixel_pitch_um or from fov_deg and the width is held to it
+    "sensor.focal_px": (1e-3, 1e6),
     "sensor.focal_mm": (1e-3, 1e4),
     "sensor.pixel_pitch_um": (1e-3, 1e4),
     "sensor.fov_deg": (1e-3, 179.999),

@@ -148,3 +148,81 @@ def test_every_schema_key_is_documented_in_the_readme():
         for key in keys:
             name = f"{table}.{key}" if table else key
             assert f"`{name}`" in readme, name
+
+
+# Issue 27: a focal length a [sensor] derives is out of range -> the [sensor] keys it came from
+# are named, never camera.f (a key the file does not, and must not, set beside a [sensor]).
+SENSOR_FOCAL = [
+    (
+        {"resolution": [1_000_000_000, 1_000_000_000], "fov_deg": 60.0},
+        "sensor.resolution = [1000000000, 1000000000]",
+        (),
+    ),
+    (
+        {"resolution": [100_000, 100], "fov_deg": 0.01},
+        "sensor.resolution = [100000, 100] with sensor.fov_deg = 0.01",
+        ("5.72958e+08 px",),
+    ),
+    (
+        {"resolution": [64, 48], "fov_deg": 179.999},
+        "sensor.resolution = [64, 48] with sensor.fov_deg = 179.999",
+        ("[0.001, 1e+06]",),
+    ),
+    (
+        {"resolution": [640, 480], "focal_mm": 1e4, "pixel_pitch_um": 1e-3},
+        "sensor.focal_mm = 10000.0 with sensor.pixel_pitch_um = 0.001",
+        ("1e+10 px",),
+    ),
+    ({"resolution": [640, 480], "focal_px": 5e6}, "sensor.focal_px = 5000000.0", ()),
+]
+
+
+@pytest.mark.parametrize(("sensor", "start", "more"), SENSOR_FOCAL)
+def test_an_out_of_range_sensor_focal_length_names_the_sensor_keys(sensor, start, more):
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict({"sensor": sensor})
+    msg = str(err.value)
+    assert msg.startswith(start), msg
+    assert "camera.f" not in msg, msg
+    for text in more:
+        assert text in msg, msg
+
+
+def test_the_sensor_focal_range_is_the_one_checked_and_lies_inside_camera_f():
+    from linetrack_analysis.limits import RANGES
+
+    lo, hi = RANGES["sensor.focal_px"]
+    f_lo, f_hi = RANGES["camera.f"]
+    assert f_lo <= lo and hi <= f_hi
+    for focal in (lo, hi):  # both ends of the documented range are accepted ...
+        slow = {"robot": {"s": min(0.5, 1 / focal)}}  # f s / h at most 1: few time scales
+        sc = scenario_from_dict({"sensor": {"resolution": [640, 480], "focal_px": focal}, **slow})
+        assert sc.f == focal
+    for focal in (lo / 1.5, hi * 1.5):  # ... and just beyond them refused, naming the key
+        with pytest.raises(ScenarioError, match=r"^sensor\.focal_px = "):
+            scenario_from_dict({"sensor": {"resolution": [640, 480], "focal_px": focal}})
+    # a derived focal length at the top of the range: 320 / tan(fov / 2) = 1e6 px
+    fov = math.degrees(2 * math.atan(320 / hi)) * (1 + 1e-9)
+    sc = scenario_from_dict({"sensor": {"resolution": [640, 480], "fov_deg": fov}, **slow})
+    assert sc.f == pytest.approx(hi, rel=1e-6)
+
+
+def test_the_time_scale_check_names_the_sensor_focal_length_not_camera_f():
+    with pytest.raises(ScenarioError) as err:
+        scenario_from_dict(
+            {"sensor": {"resolution": [640, 480], "focal_px": 1e6}, "camera": {"h": 1e-6}}
+        )
+    msg = str(err.value)
+    assert "camera.f (from sensor.focal_px = 1000000.0)" in msg, msg
+    assert "time scales" in msg, msg
+
+
+def test_cli_names_the_sensor_keys_exits_2_and_writes_nothing(tmp_path, capsys):
+    scen = tmp_path / "huge.toml"
+    scen.write_text("[sensor]\nresolution = [100000, 100]\nfov_deg = 0.01\n")
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(scen), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "sensor.resolution = [100000, 100] with sensor.fov_deg = 0.01" in err
+    assert "camera.f" not in err
+    assert not out.exists()

@@ -687,6 +687,11 @@ def _optional(table: str, data: dict[str, Any]) -> dict[str, Any]:
                 raise ScenarioError(
                     f"{name} = {value!r}: must be [width, height], positive integers"
                 )
+            lo, hi = RANGES.get(name, (-math.inf, math.inf))
+            if not all(lo <= x <= hi for x in value):
+                raise ScenarioError(
+                    f"{name} = {value!r}: width and height must be in [{lo:g}, {hi:g}]"
+                )
             value = (int(value[0]), int(value[1]))
         elif kind == "int":
             if not isinstance(value, int) or isinstance(value, bool) or value < 0:
@@ -722,7 +727,20 @@ def _optional(table: str, data: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _sensor(data: dict[str, Any]) -> Sensor | None:
+def _focal_source(v: dict[str, Any]) -> str:
+    """The ``[sensor]`` keys the focal length (and so ``camera.f``) comes from, with their values."""
+    if "focal_px" in v:
+        return f"sensor.focal_px = {v['focal_px']!r}"
+    if "focal_mm" in v:
+        return (
+            f"sensor.focal_mm = {v['focal_mm']!r} with sensor.pixel_pitch_um = "
+            f"{v['pixel_pitch_um']!r}"
+        )
+    return f"sensor.resolution = {list(v['resolution'])!r} with sensor.fov_deg = {v['fov_deg']!r}"
+
+
+def _sensor(data: dict[str, Any]) -> tuple[Sensor, str] | None:
+    """The ``[sensor]`` table and the keys its focal length comes from (see :func:`_focal_source`)."""
     v = _optional("sensor", data)
     if not v:
         return None
@@ -750,12 +768,20 @@ def _sensor(data: dict[str, Any]) -> Sensor | None:
         focal = v["focal_mm"] * 1e3 / v["pixel_pitch_um"]
     else:
         focal = (width / 2) / math.tan(math.radians(v["fov_deg"]) / 2)
+    source = _focal_source(v)
+    if "focal_px" not in v:  # a derived focal length: its range is that of sensor.focal_px
+        lo, hi = RANGES["sensor.focal_px"]
+        if not lo <= focal <= hi:
+            raise ScenarioError(
+                f"{source}: give a focal length of {focal:.6g} px, which must be in "
+                f"[{lo:g}, {hi:g}] (the range of sensor.focal_px)"
+            )
     centre = v.get("principal_point", (width / 2, height / 2))
     if not (0 <= centre[0] <= width and 0 <= centre[1] <= height):
         raise ScenarioError(
             f"sensor.principal_point = {list(centre)!r}: must lie in the {width} x {height} image"
         )
-    return Sensor(
+    sensor = Sensor(
         resolution=(width, height),
         focal_px=float(focal),
         principal_point=(float(centre[0]), float(centre[1])),
@@ -763,6 +789,7 @@ def _sensor(data: dict[str, Any]) -> Sensor | None:
         latency_frames=int(v.get("latency_frames", 0)),
         noise_px=float(v.get("noise_px", 0.0)),
     )
+    return sensor, source
 
 
 def _design(data: dict[str, Any]) -> DesignTargets | None:
@@ -901,7 +928,8 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     ScenarioWarning
         When ``s = 0`` (Eq. 16 then no longer forces ``c3 -> 0``).
     """
-    sensor = _sensor(data)
+    sensor_and_source = _sensor(data)
+    sensor, focal_source = sensor_and_source or (None, "")
     design = _design(data)
     limits = _limits(data)
     direction = _direction(data)
@@ -924,6 +952,10 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         if key in RANGES:
             for item in val if isinstance(val, tuple) else (val,):
                 why = check_range(key, item)
+                if why and key == "camera.f" and sensor is not None:  # derived: name the source
+                    raise ScenarioError(
+                        f"{focal_source}: gives camera.f = {why.split(' = ', 1)[1]}"
+                    )
                 if why:
                     raise ScenarioError(why)
     for key in ("camera.f", "camera.h", "camera.spacing", "gains.K1", "gains.K2", "gains.K3"):
@@ -977,7 +1009,8 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         scenario.horizon,
     )
     if why:
-        raise ScenarioError(f"gains, camera.f / camera.h, robot.s and simulation.horizon: {why}")
+        focal = f"camera.f (from {focal_source})" if sensor is not None else "camera.f"
+        raise ScenarioError(f"gains, {focal} / camera.h, robot.s and simulation.horizon: {why}")
     rel, _ = scenario.relative_pose
     if abs(rel) >= math.pi / 2:
         raise ScenarioError(
