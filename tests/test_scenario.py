@@ -226,3 +226,12 @@ def test_cli_names_the_sensor_keys_exits_2_and_writes_nothing(tmp_path, capsys):
     assert "sensor.resolution = [100000, 100] with sensor.fov_deg = 0.01" in err
     assert "camera.f" not in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("camera", [1.0, "f", [1.0], True])
+def test_a_camera_that_is_not_a_table_beside_a_sensor_is_named(camera):
+    # found by tests/test_fuzz.py (codegen): it was a TypeError, not a ScenarioError
+    with pytest.raises(ScenarioError, match=r"^camera = .*: must be a table \[camera\]"):
+        scenario_from_dict(
+            {"camera": camera, "sensor": {"resolution": [640, 480], "fov_deg": 60.0}}
+        )

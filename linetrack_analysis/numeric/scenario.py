@@ -935,7 +935,10 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     direction = _direction(data)
     endpoint = _endpoint(data)
     if sensor is not None:
-        if "f" in (data.get("camera") or {}):
+        camera = data.get("camera")
+        if camera is not None and not isinstance(camera, dict):  # merged into below: a table
+            raise ScenarioError(f"camera = {camera!r}: must be a table [camera]")
+        if "f" in (camera or {}):
             raise ScenarioError(
                 f"camera.f = {data['camera']['f']!r}: with a [sensor] the focal length follows from "
                 f"it (sensor.focal_px, focal_mm and pixel_pitch_um, or fov_deg); leave camera.f out"
