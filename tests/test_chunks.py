@@ -99,7 +99,10 @@ def test_chunks_of_other_inputs_are_not_reused(tmp_path, monkeypatch):
     assert len(calls) == 6  # another tolerance: every chunk again
 
 
-@pytest.mark.parametrize("value", ["local:0", "local", "local:two", "not an address"])
+@pytest.mark.parametrize(
+    "value",
+    ["local:0", "local", "local:two", "not an address", "local:99999999999", "local:\u0663"],
+)
 def test_a_bad_scheduler_exits_2_and_writes_nothing(tmp_path, grid_file, value, capsys):
     out = tmp_path / "never"
     assert main(["sweep", "--grid", str(grid_file), "--out", str(out), "--scheduler", value]) == 2

@@ -582,11 +582,11 @@ def _chunk_folder(tmp_root: Path) -> tuple[Path, Path, str]:
     return _RESUMED["grid"], _RESUMED["chunks"], _RESUMED["csv"].read_text()
 
 
-#: A chunk file damaged in place ("bytes", "truncate", "empty", "arrays", "dir") is a traceback
-#: today (ChunkStore.load in numeric/chunks.py, which others are editing: reported, not fixed
-#: here); those damages are left out of the fuzz until then and pinned by the xfail test below.
+#: Ways a chunk folder is damaged: a chunk deleted, overwritten with junk bytes, truncated,
+#: emptied, replaced by a foreign npz or by a folder; key.json damaged or naming another count.
+#: A damaged chunk is reported and computed again, so the CSV is always the fresh run's.
 _DAMAGES = ["bytes", "truncate", "empty", "arrays", "dir"]
-_MUTATIONS = st.sampled_from(["keep", "delete", "key-json", "key-count"])
+_MUTATIONS = st.sampled_from(["keep", "delete", "key-json", "key-count", *_DAMAGES])
 
 
 @settings(_FUZZ, max_examples=max(1, EXAMPLES // 2))
@@ -601,13 +601,13 @@ def test_fuzz_sweep_resume_chunk_folders(monkeypatch, capsys, changes):
         out = Path(tmp) / "out"
         mine = out / cli.SWEEP_CHUNKS
         shutil.copytree(folder, mine)
-        intact = True
         for how, i, junk in changes:
             chunk = mine / f"chunk-{i:05d}.npz"
+            if chunk.is_dir():  # an earlier change left a folder there
+                shutil.rmtree(chunk)
             if how == "delete":
                 chunk.unlink(missing_ok=True)
             elif how in ("bytes", "truncate", "empty", "arrays"):
-                intact = False
                 if how == "bytes":
                     chunk.write_bytes(junk)
                 elif how == "truncate" and chunk.exists():
@@ -621,20 +621,19 @@ def test_fuzz_sweep_resume_chunk_folders(monkeypatch, capsys, changes):
             elif how == "key-count":
                 key = json.loads((folder / "key.json").read_text())
                 (mine / "key.json").write_text(json.dumps({**key, "chunks": i}))
-            elif how == "dir" and not chunk.exists():
+            elif how == "dir":
+                chunk.unlink(missing_ok=True)
                 chunk.mkdir()
-                intact = False
         before = frozenset(out.rglob("*"))
         status = _main(["sweep", "--grid", str(grid), "--resume", "--out", str(out)])
         capsys.readouterr()
         _check("resume", status, out, changes, before)
-        if status == 0 and intact:  # whatever was reused or redone: the same rows
-            assert (out / "sweep.csv").read_text() == csv, changes
+        assert status == 0, changes  # a damaged folder is repaired, never refused
+        assert (out / "sweep.csv").read_text() == csv, changes  # whatever was reused or redone
 
 
-@pytest.mark.xfail(strict=True, reason="a damaged chunk file is a traceback (numeric/chunks.py)")
 @pytest.mark.parametrize("damage", [b"", b"\x00"], ids=["empty", "one-byte"])
-def test_a_damaged_chunk_under_the_right_key_ends_in_0_or_2(monkeypatch, capsys, damage):
+def test_a_damaged_chunk_under_the_right_key_is_computed_again(monkeypatch, capsys, damage):
     _small_limits(monkeypatch)
     with tempfile.TemporaryDirectory() as tmp:
         grid, folder, _ = _chunk_folder(Path(tmp))
@@ -642,8 +641,8 @@ def test_a_damaged_chunk_under_the_right_key_ends_in_0_or_2(monkeypatch, capsys,
         shutil.copytree(folder, out / cli.SWEEP_CHUNKS)
         (out / cli.SWEEP_CHUNKS / "chunk-00000.npz").write_bytes(damage)
         status = _main(["sweep", "--grid", str(grid), "--resume", "--out", str(out)])
-        capsys.readouterr()
-        assert status in (0, 2)
+        err = capsys.readouterr().err
+        assert status == 0 and "chunk-00000.npz" in err and "computing it again" in err
 
 
 def test_fuzz_report():

@@ -49,7 +49,9 @@ __all__ = [
     "task_key",
 ]
 
-_LOCAL = re.compile(r"local:(\d+)")
+_LOCAL = re.compile(r"local:([0-9]+)")
+#: The most worker processes ``local:N`` may start on this machine.
+MAX_LOCAL_WORKERS = 256
 _ADDRESS = re.compile(r"(tcp|tls|inproc|ucx|ws|wss)://\S+|[A-Za-z0-9_.\-\[\]:]+:\d+")
 _KEY_FILE = "key.json"
 #: How many threads a chunk may use on a worker of a ``local:N`` cluster (set by :func:`connect`).
@@ -87,8 +89,10 @@ def parse_scheduler(value: str) -> tuple[str, int | str]:
     m = _LOCAL.fullmatch(value)
     if m:
         n = int(m.group(1))
-        if n < 1:
-            raise SchedulerError(f"--scheduler = {value!r}: local:N needs N >= 1")
+        if not 1 <= n <= MAX_LOCAL_WORKERS:
+            raise SchedulerError(
+                f"--scheduler = {value!r}: local:N needs 1 <= N <= {MAX_LOCAL_WORKERS} worker processes"
+            )
         return "local", n
     if value == "local" or value.startswith("local:"):
         raise SchedulerError(f"--scheduler = {value!r}: write local:N with N >= 1 worker processes")
@@ -423,6 +427,20 @@ class ChunkStore:
             raise DamagedChunk(f"{path.name}: its arrays differ from their saved digest")
         return got
 
+    def discard(self, i: int) -> None:
+        """Remove chunk ``i``'s file (or whatever stands at its path), to be computed again (no equation).
+
+        Parameters
+        ----------
+        i : int
+            The chunk's index.
+        """
+        path = self._path(i)
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+
     def remove(self) -> None:
         """Delete the folder (after the sweep's outputs are written) (no equation)."""
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -486,6 +504,7 @@ def run_chunks(
         try:
             results[i] = store.load(i)  # type: ignore[union-attr]
         except DamagedChunk as exc:
+            store.discard(i)  # type: ignore[union-attr]
             message = f"resume: {exc}; computing it again"
             if notice is not None:
                 notice(message)
