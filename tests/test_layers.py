@@ -30,6 +30,20 @@ ALLOWED = {
         "inputs",
         "limits",
     },
+    # the bridges to Corke's toolboxes: any controller of the toolkit as an RTB driver
+    "toolboxes": {
+        "symbolic",
+        "numeric",
+        "robustness",
+        "direction",
+        "endpoint",
+        "robot",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+    },
     "publish": {
         "symbolic",
         "paper",
