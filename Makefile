@@ -6,12 +6,13 @@ SETUP     := $(SYSPYTHON) tools/environment.py
 # matplotlib caches font paths; a cache per venv never points into another (deleted) venv.
 export MPLCONFIGDIR := $(abspath $(VENV))/matplotlib
 
-.PHONY: help setup setup-debian test lint format report lab lock bench clean
+.PHONY: help setup setup-debian test lint format report lab explore lock bench clean
 
 help:
 	@echo "make report   verification, notebooks and PDF reports into reports/"
 	@echo "make test     lint + the test suite"
 	@echo "make lab      JupyterLab on the project's kernel"
+	@echo "make explore  the explorer (Voila) on http://127.0.0.1:8866/"
 	@echo "make bench    the benchmarks in benchmarks/"
 	@echo "make lock     regenerate requirements.lock from pyproject.toml"
 
@@ -37,6 +38,9 @@ report: setup setup-debian
 
 lab: setup
 	$(VENV)/bin/jupyter lab --notebook-dir=notebooks $$([ "$$(id -u)" = 0 ] && echo --allow-root)
+
+explore: setup
+	$(PY) -m linetrack_analysis.cli explore
 
 BENCHPY   := .venv-bench/bin/python
 

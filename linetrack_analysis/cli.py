@@ -763,6 +763,19 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_explore(args: argparse.Namespace) -> int:
+    import subprocess
+
+    from .publish.explorer import voila_command
+
+    cmd = voila_command(args.port, args.ip, browser=args.browser)
+    print(f"linetrack explore: http://{args.ip}:{args.port}/ (Ctrl-C stops it)", flush=True)
+    try:
+        return subprocess.call(cmd)
+    except KeyboardInterrupt:
+        return 130
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``linetrack`` (``check`` judges Eqs. (1)-(16)).
 
@@ -918,6 +931,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     report.add_argument("--out", default="reports", help="output folder (default: reports)")
     report.add_argument("--skip-notebooks", action="store_true", help="no notebooks and no PDFs")
+    explore = subcommand(
+        "explore",
+        "the explorer: sliders, live (Voila)",
+        "Serve the explorer, a notebook of ipywidgets sliders (K2/K1, K3/K1, s, latency, pixel "
+        "noise, omega_max) that shows the path in the world and in the image, V(t), omega(t), "
+        "the poles, the margins and the outcome live, with Voila (the 'explorer' extra).",
+        "linetrack explore --port 8866",
+        _cmd_explore,
+    )
+    explore.add_argument("--port", type=int, default=8866, help="TCP port (default: 8866)")
+    explore.add_argument("--ip", default="127.0.0.1", help="address (default: 127.0.0.1)")
+    explore.add_argument("--browser", action="store_true", help="open a web browser")
     return parser
 
 
