@@ -317,3 +317,25 @@ def test_corkes_book_start_winds_past_pi_and_takes_another_branch():
         assert math.hypot(y_[0, -1] - goal[0], y_[1, -1] - goal[1]) < 0.02
     assert abs(a.y[2, -1] - goal[2]) < 0.2
     assert abs(b.y[2, -1] - (goal[2] - 2 * math.pi)) < 0.2
+
+
+def test_a_users_law_from_a_file_and_a_parking_law_drive_rtb_vehicles(tmp_path):
+    """A file's law that is Eq. (14) drives the same path as the paper's law; the textbook polar
+    law parks an RTB Unicycle on the end point."""
+    sc = paper_scenario()
+    law_file = tmp_path / "my_law.py"
+    law_file.write_text(
+        "from linetrack_analysis.numeric import closed_loop\n"
+        "def law(c1, c3, sc):\n"
+        "    return closed_loop.control_law(c1, c3, sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s)\n"
+    )
+    paths = []
+    for law in (drivers.image_law(sc), drivers.file_law(law_file, sc)):
+        robot = Unicycle(x0=[sc.x0, sc.y0, sc.theta0], dt=0.02)
+        paths.append(np.asarray(robot.run(5.0, control=drivers.driver(law), animate=False)))
+    assert np.max(np.abs(paths[0] - paths[1])) <= 1e-12
+    park = drivers.endpoint_law(sc, "corke", limits=False)
+    robot = Unicycle(x0=[-2.0, 0.5, 0.3], dt=0.01)
+    end = np.asarray(robot.run(15.0, control=drivers.driver(park), animate=False))[-1]
+    assert math.hypot(end[0] - sc.line_point[0], end[1] - sc.line_point[1]) < 0.02
+    assert abs(math.remainder(end[2] - sc.line_angle, 2 * math.pi)) < 0.05
