@@ -70,7 +70,8 @@ class ExplorerState(Record):
     sampled_stable : bool
         All sampled poles inside the unit circle.
     gain_margin, phase_margin_deg, delay_margin_frames : float or None
-        Of the sampled loop broken at omega (None: infinite or undefined).
+        Of the sampled loop broken at omega as it runs, its latency included (None: infinite
+        or undefined; negative phase and delay margins: unstable with its latency).
     outcome : str
         The record's outcome (``converged``, ``bounded``, ``diverged``, ``lost_line``, ...).
     status : str
@@ -182,7 +183,8 @@ def explore(
     disc = sampling.discrete_loop(sc, 1.0 / frame_rate, latency)
     zpoles = np.linalg.eigvals(np.asarray(disc.A))
     stable = bool(np.all(np.abs(zpoles) < 1.0))
-    marg = margins.loop_margins(sc, frame_rate).discrete
+    both = margins.loop_margins(sc, frame_rate, latency_frames=latency)
+    marg = both.with_latency if both.with_latency is not None else both.discrete  # as it runs
     amp = np.abs(run.c).max(axis=1) if run.frames else np.zeros(0)
     band = sc.settle_fraction * (float(amp[0]) if amp.size else 0.0)
     verdict = outcome.classify(run.t, amp, run.status, band, linear_stable=stable)
@@ -250,10 +252,12 @@ def poles_text(state: ExplorerState) -> str:
         f"poles {cont} /s; sampled at {state.frame_rate:g} fps with "
         f"{state.latency_frames} frame(s) of latency: |z| max "
         f"{max(abs(z) for z in state.sampled_poles):.4f} ({disc}; "
-        f"{'stable' if state.sampled_stable else 'UNSTABLE'}); gain margin "
-        f"{_opt(state.gain_margin)}, phase margin {_opt(state.phase_margin_deg, ' deg')}, "
-        f"delay margin {_opt(state.delay_margin_frames, ' frames')}; outcome "
-        f"{state.outcome}{settle}"
+        f"{'stable' if state.sampled_stable else 'UNSTABLE'}); as it runs (latency included): "
+        f"gain margin {_opt(state.gain_margin) if state.sampled_stable else 'none (unstable)'}, "
+        "phase margin "
+        f"{_opt(state.phase_margin_deg, ' deg')}, delay margin "
+        f"{_opt(state.delay_margin_frames, ' frames')}; outcome of the "
+        f"{state.t[-1] if len(state.t) else 0:g} s record: {state.outcome}{settle}"
     )
 
 
