@@ -35,9 +35,9 @@ import sympy as sp
 
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
-from ..numeric.slots import lambdify_slots
+from ..numeric.slots import lambdify_slots, layout, slot_values
 from ..symbolic import directed as d
-from ..symbolic.controllers import Controller, registered
+from ..symbolic.controllers import Controller, names, registered
 from ..symbolic.geometry import project_floor_point
 from ..symbolic.symbols import f, h, lam, omega_max, s, theta, y
 
@@ -85,24 +85,14 @@ def controller_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        The names.
+        :func:`..symbolic.controllers.names` of kind ``directed``.
     """
-    return tuple(c.name for c in controllers())
+    return names("directed")
 
 
 def _slots(laws: tuple[Controller, ...]) -> tuple[tuple[str, str], ...]:
-    """``(slot name, scenario key)`` of every slot, in layout order (names unique)."""
-    out: dict[str, str] = {name: name for name in BASE_PARAMS}
-    for c in laws:
-        for par in (*c.parameters, *c.engine_parameters):
-            if out.get(par.name, par.key) != par.key:
-                raise ValueError(
-                    f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
-                    f"of {out[par.name]!r}"
-                )
-            out[par.name] = par.key
-    out["domain_margin"] = "model.domain_margin"
-    return tuple(out.items())
+    """``(slot name, key)`` of every slot, in layout order."""
+    return layout(laws, BASE_PARAMS, {"domain_margin": "model.domain_margin"})
 
 
 def param_names() -> tuple[str, ...]:
@@ -115,23 +105,6 @@ def param_names() -> tuple[str, ...]:
         order (a name shared by two laws is one slot), then ``domain_margin``.
     """
     return tuple(name for name, _ in _slots(controllers()))
-
-
-def _value(scenario: Scenario, key: str, declared: dict[str, float | None]) -> float:
-    """A parameter's value: the scenario's key, else the value its declaration carries."""
-    from ..defaults import get_default
-
-    table, _, name = key.partition(".")
-    if table == "model":
-        return float(get_default(key))
-    holders = {"gains": scenario, "robot": scenario, "camera": scenario}
-    holders |= {"direction": scenario.direction, "limits": scenario.limits}
-    holder = holders.get(table)
-    if holder is not None and hasattr(holder, name):
-        return float(getattr(holder, name))
-    if declared.get(key) is None:
-        raise KeyError(f"{key}: the scenario has no such key and its law gives no value")
-    return float(declared[key])  # type: ignore[arg-type]
 
 
 def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
@@ -159,15 +132,10 @@ def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
         "f": scenario.f,
         "h": scenario.h,
     }
-    declared = {
-        par.key: par.value for c in controllers() for par in (*c.parameters, *c.engine_parameters)
-    }
-    return np.array(
-        [
-            float(base[name]) if name in base else _value(scenario, key, declared)
-            for name, key in _slots(controllers())
-        ]
-    )
+    tables = {"gains": scenario, "robot": scenario, "camera": scenario}
+    tables |= {"direction": scenario.direction, "limits": scenario.limits}
+    laws = controllers()
+    return np.array(slot_values(_slots(laws), laws, base, tables))
 
 
 def _jit(fn):

@@ -38,9 +38,9 @@ import sympy as sp
 
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
-from ..numeric.slots import lambdify_slots
+from ..numeric.slots import lambdify_slots, layout, slot_values
 from ..symbolic import endpoint as sym
-from ..symbolic.controllers import Controller, registered
+from ..symbolic.controllers import Controller, names, registered
 
 __all__ = [
     "BASE_PARAMS",
@@ -90,22 +90,14 @@ def controller_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        The names.
+        :func:`..symbolic.controllers.names` of kind ``endpoint``.
     """
-    return tuple(c.name for c in controllers())
+    return names("endpoint")
 
 
 def _slots(laws: tuple[Controller, ...]) -> tuple[tuple[str, str], ...]:
-    out: dict[str, str] = {name: name for name in BASE_PARAMS}
-    for c in laws:
-        for par in (*c.parameters, *c.engine_parameters):
-            if out.get(par.name, par.key) != par.key:
-                raise ValueError(
-                    f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
-                    f"of {out[par.name]!r}"
-                )
-            out[par.name] = par.key
-    return tuple(out.items())
+    """``(slot name, key)`` of every slot, in layout order."""
+    return layout(laws, BASE_PARAMS)
 
 
 def param_names() -> tuple[str, ...]:
@@ -146,22 +138,9 @@ def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> n
         "q_min": rect[2],
         "q_max": rect[3],
     }
-    declared = {
-        par.key: par.value for c in controllers() for par in (*c.parameters, *c.engine_parameters)
-    }
-
-    def value(key: str) -> float:
-        table, _, name = key.partition(".")
-        holder = {"endpoint": ep, "limits": lim, "gains": scenario}.get(table)
-        if holder is not None and hasattr(holder, name):
-            return float(getattr(holder, name))
-        if declared.get(key) is None:
-            raise KeyError(f"{key}: the scenario has no such key and its law gives no value")
-        return float(declared[key])  # type: ignore[arg-type]
-
-    return np.array(
-        [float(base[name]) if name in base else value(key) for name, key in _slots(controllers())]
-    )
+    laws = controllers()
+    tables = {"endpoint": ep, "limits": lim, "gains": scenario}
+    return np.array(slot_values(_slots(laws), laws, base, tables))
 
 
 @numba.njit(**JIT_OPTIONS)

@@ -9,7 +9,8 @@ symbols as arguments: the compiled arithmetic is the same, bit for bit, whatever
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numba
 import sympy as sp
@@ -17,7 +18,7 @@ from sympy.printing.pycode import PythonCodePrinter
 
 from .rodas import JIT_OPTIONS
 
-__all__ = ["SlotPrinter", "lambdify_slots"]
+__all__ = ["SlotPrinter", "lambdify_slots", "layout", "slot_values"]
 
 
 class SlotPrinter(PythonCodePrinter):
@@ -100,3 +101,89 @@ def lambdify_slots(
     modules = [functions, "math"] if functions else "math"
     fn = sp.lambdify((*features, sp.Symbol("p")), expr, modules=modules, cse=cse, printer=printer)
     return numba.njit(**JIT_OPTIONS)(fn)
+
+
+def layout(laws: Sequence[Any], base: Sequence[str], tail: Mapping[str, str] | None = None):
+    """The slots of a parameter array, from the declarations (no equation).
+
+    Parameters
+    ----------
+    laws : sequence of Controller
+        The registered laws of one kind, in index order.
+    base : sequence of str
+        The slots every array starts with (filled by the kernel's caller).
+    tail : mapping, optional
+        ``slot -> key`` of slots after the laws' (the model's ``domain_margin``).
+
+    Returns
+    -------
+    tuple of tuple
+        ``(slot name, key)`` in layout order: ``base``, each law's parameters and engine
+        parameters in registration order (a name shared by two laws with the same key is one
+        slot), then ``tail``.
+
+    Raises
+    ------
+    ValueError
+        When two laws give one slot name to different keys.
+    """
+    out: dict[str, str] = {name: name for name in base}
+    for c in laws:
+        for par in (*c.parameters, *c.engine_parameters):
+            if out.get(par.name, par.key) != par.key:
+                raise ValueError(
+                    f"controller {c.name!r}: parameter {par.key!r} takes the slot {par.name!r} "
+                    f"of {out[par.name]!r}"
+                )
+            out[par.name] = par.key
+    out.update(tail or {})
+    return tuple(out.items())
+
+
+def slot_values(
+    slots: Sequence[tuple[str, str]],
+    laws: Sequence[Any],
+    base: Mapping[str, float],
+    tables: Mapping[str, Any],
+) -> list[float]:
+    """The values of a parameter array (no equation).
+
+    Parameters
+    ----------
+    slots : sequence of tuple
+        From :func:`layout`.
+    laws : sequence of Controller
+        The same laws (for the values their declarations carry).
+    base : mapping
+        The values of the base slots.
+    tables : mapping
+        ``table -> object`` holding the scenario's values as attributes (``gains`` -> the
+        scenario, ``direction`` -> its ``[direction]`` settings, ...). A ``model.`` key is
+        read from the defaults table.
+
+    Returns
+    -------
+    list of float
+        In layout order.
+
+    Raises
+    ------
+    KeyError
+        For a key no table holds and whose declaration carries no value.
+    """
+    from ..defaults import get_default
+
+    declared = {par.key: par.value for c in laws for par in (*c.parameters, *c.engine_parameters)}
+
+    def value(key: str) -> float:
+        table, _, name = key.partition(".")
+        if table == "model":
+            return float(get_default(key))
+        holder = tables.get(table)
+        if holder is not None and hasattr(holder, name):
+            return float(getattr(holder, name))
+        if declared.get(key) is None:
+            raise KeyError(f"{key}: the scenario has no such key and its law gives no value")
+        return float(declared[key])  # type: ignore[arg-type]
+
+    return [float(base[name]) if name in base else value(key) for name, key in slots]

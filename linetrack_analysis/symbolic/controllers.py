@@ -40,6 +40,7 @@ __all__ = [
     "Controller",
     "Parameter",
     "extra",
+    "names",
     "register",
     "registered",
     "unregister",
@@ -289,6 +290,24 @@ def registered(kind: str) -> tuple[Controller, ...]:
         raise ValueError(f"kind = {kind!r}: not one of {list(KINDS)}")
     _load_builtins(kind)
     return tuple(_REGISTRY[kind].values())
+
+
+def names(kind: str) -> tuple[str, ...]:
+    """The registered laws' names of a kind, in index order: a lane's ``ctrl`` indexes this.
+
+    No equation.
+
+    Parameters
+    ----------
+    kind : str
+        A key of :data:`KINDS`.
+
+    Returns
+    -------
+    tuple of str
+        The names.
+    """
+    return tuple(c.name for c in registered(kind))
 
 
 @contextlib.contextmanager
