@@ -174,9 +174,10 @@ def central_camera(
     if isinstance(source, dict):
         from ..numeric.scenario import _sensor
 
-        sensor = _sensor({"sensor": dict(source)})  # the scenario's own reading of [sensor]
-        if sensor is None:
+        read = _sensor({"sensor": dict(source)})  # the scenario's own reading of [sensor]
+        if read is None:
             raise ValueError("central_camera: an empty [sensor] table")
+        sensor, _origin = read  # the Sensor, and the keys its focal length came from
         if pixel_pitch_um is None and "pixel_pitch_um" in source:
             pixel_pitch_um = float(source["pixel_pitch_um"])
         source = sensor

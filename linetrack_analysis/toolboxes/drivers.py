@@ -125,7 +125,7 @@ def direction_law(scenario: Scenario, controller: str = "ours") -> Law:
         With a ``[limits]`` table (``y_min``, ``y_max``, ``omega_max``), as
         ``linetrack direction`` reads it.
     controller : str
-        One of :data:`..direction.laws.CONTROLLER_NAMES` (``paper``, ``samson``, ``gvf``,
+        One of :func:`..direction.laws.controller_names` (``paper``, ``samson``, ``gvf``,
         ``blf``, ``ours``). Ours is the nominal law behind its safety filter.
 
     Returns
@@ -138,9 +138,10 @@ def direction_law(scenario: Scenario, controller: str = "ours") -> Law:
     from ..direction import laws
     from ..direction.study import effective_limits
 
-    if controller not in laws.CONTROLLER_NAMES:
-        raise ValueError(f"controller {controller!r}: one of {', '.join(laws.CONTROLLER_NAMES)}")
-    ctrl = laws.CONTROLLER_NAMES.index(controller)
+    names = laws.controller_names()
+    if controller not in names:
+        raise ValueError(f"controller {controller!r}: one of {', '.join(names)}")
+    ctrl = names.index(controller)
     prm = laws.parameters(scenario, *effective_limits(scenario))
     sc = scenario
 
@@ -163,7 +164,7 @@ def endpoint_law(scenario: Scenario, controller: str = "ours", *, limits: bool =
     scenario : Scenario
         With ``[limits]`` ``s_max`` and ``omega_max`` and the ``[endpoint]`` gains.
     controller : str
-        One of :data:`..endpoint.laws.CONTROLLER_NAMES` (``siegwart``, ``corke``: the textbook
+        One of :func:`..endpoint.laws.controller_names` (``siegwart``, ``corke``: the textbook
         polar law with the book's or Corke's gains; ``aicardi``; ``ours``).
     limits : bool
         Scale ``(s, omega)`` into the limits (as the toolkit does); False lifts them.
@@ -177,9 +178,10 @@ def endpoint_law(scenario: Scenario, controller: str = "ours", *, limits: bool =
     """
     from ..endpoint import laws
 
-    if controller not in laws.CONTROLLER_NAMES:
-        raise ValueError(f"controller {controller!r}: one of {', '.join(laws.CONTROLLER_NAMES)}")
-    ctrl = laws.CONTROLLER_NAMES.index(controller)
+    names = laws.controller_names()
+    if controller not in names:
+        raise ValueError(f"controller {controller!r}: one of {', '.join(names)}")
+    ctrl = names.index(controller)
     ep, lim = scenario.endpoint, scenario.limits
     big = 1e300
     values = {
@@ -190,11 +192,15 @@ def endpoint_law(scenario: Scenario, controller: str = "ours", *, limits: bool =
         "p_max": big,
         "q_min": -big,
         "q_max": big,
-        **{k: getattr(ep, k) for k in laws.PARAMS[7:]},
     }
     import numpy as np
 
-    prm = np.array([float(values[k]) for k in laws.PARAMS])
+    from ..numeric.slots import layout, slot_values
+
+    registered = laws.controllers()
+    slots = layout(registered, laws.BASE_PARAMS)
+    tables = {"endpoint": ep, "limits": lim, "gains": scenario}
+    prm = np.array(slot_values(slots, registered, values, tables))
     memory = [0]
     sc = scenario
 
