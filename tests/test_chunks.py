@@ -52,21 +52,29 @@ def test_a_two_worker_local_cluster_gives_the_same_csv(tmp_path, grid_file, in_p
     assert not (out / SWEEP_CHUNKS).exists()  # done: nothing left to resume
 
 
-def test_an_interrupted_sweep_resumes_with_only_the_missing_chunks(
-    tmp_path, grid_file, in_process, monkeypatch
-):
-    out = tmp_path / "run"
+def _interrupt_after(n: int, monkeypatch, grid_file, out):
+    """Run the sweep into ``out`` and press Ctrl-C after ``n`` chunks (exit 130).
+
+    Returns the real chunk function and the list of calls (to be cleared by the caller)."""
     real = sweep.chunk_metrics
     calls = []
 
     def interrupted(*args):
-        if len(calls) == 4:
+        if len(calls) == n:
             raise KeyboardInterrupt
         calls.append(1)
         return real(*args)
 
     monkeypatch.setattr(sweep, "chunk_metrics", interrupted)
     assert main(["sweep", "--grid", str(grid_file), "--out", str(out)]) == 130
+    return real, calls
+
+
+def test_an_interrupted_sweep_resumes_with_only_the_missing_chunks(
+    tmp_path, grid_file, in_process, monkeypatch
+):
+    out = tmp_path / "run"
+    real, calls = _interrupt_after(4, monkeypatch, grid_file, out)
     assert not (out / "sweep.csv").exists()
     assert len(list((out / SWEEP_CHUNKS).glob("chunk-*.npz"))) == 4
 
@@ -186,17 +194,7 @@ def test_a_damaged_chunk_is_reported_and_computed_again(
     tmp_path, grid_file, in_process, foreign_chunk, monkeypatch, capsys, how
 ):
     out = tmp_path / "run"
-    real = sweep.chunk_metrics
-    calls = []
-
-    def interrupted(*args):
-        if len(calls) == 4:
-            raise KeyboardInterrupt
-        calls.append(1)
-        return real(*args)
-
-    monkeypatch.setattr(sweep, "chunk_metrics", interrupted)
-    assert main(["sweep", "--grid", str(grid_file), "--out", str(out)]) == 130
+    real, calls = _interrupt_after(4, monkeypatch, grid_file, out)
     _damage(out / SWEEP_CHUNKS / "chunk-00002.npz", how, foreign_chunk)
     capsys.readouterr()
     calls.clear()
