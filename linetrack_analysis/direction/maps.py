@@ -34,15 +34,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, partial
 
 import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import maps as engine
 from ..numeric.counter_noise import normal
-from ..numeric.outcome import classify_peaks_batch, unsettled_batch
+from ..numeric.outcome import Outcome, classify_peaks_batch, unsettled_batch
 from ..numeric.rodas import JIT_OPTIONS
+from ..numeric.status import MAP_CODES, Status
 from . import laws
 
 __all__ = [
@@ -55,9 +57,10 @@ __all__ = [
 ]
 
 WINDOWS = 4
-#: status codes of a lane
-OK, UNDEFINED, NON_FINITE = 0, 1, 2
-STATUS_NAMES = ("ok", "undefined", "non_finite")
+#: a lane's status codes (:data:`..numeric.status.MAP_CODES`): the law undefined, a non-finite step
+OK, UNDEFINED, NON_FINITE = (
+    MAP_CODES.index(s) for s in (Status.OK, Status.LEFT_DOMAIN, Status.NON_FINITE)
+)
 
 
 def _kernels():
@@ -161,12 +164,12 @@ def _kernels_for(omega_of):
                 mem = mem_new
                 d4 = s * math.sin(th + dt * w3)
                 if not (ok1 and ok2 and ok3 and ok4):
-                    status = 1
+                    status = UNDEFINED
                     break
                 y_new = yv + dt / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
                 th_new = th + dt / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4)
                 if not (math.isfinite(y_new) and math.isfinite(th_new)):
-                    status = 2
+                    status = NON_FINITE
                     break
                 w_peak = max(w_peak, abs(w1), abs(w2), abs(w3), abs(w4))
                 ma = dt * d1
@@ -224,7 +227,7 @@ def _kernels_for(omega_of):
                     th_est += math.atan2(math.sin(dph), math.cos(dph))
                 w, ok, mem = omega_of(c, y_m, th_est, p, mem)
                 if not ok:
-                    status = 1
+                    status = UNDEFINED
                     break
                 buf[i % (latency + 1)] = w
                 w_app = buf[(i - latency) % (latency + 1)] if i >= latency else 0.0
@@ -267,6 +270,67 @@ def _bands(p: np.ndarray) -> tuple[float, float]:
     return frac * min(-p[2], p[3]), math.radians(get_default("direction.settle_heading_deg"))
 
 
+def _run(mode, ctrl, starts, lane_id, p, horizon, step, sampled, carry, start):
+    """One chunk of lanes on one kernel call: the engine's entry (:class:`..numeric.maps.MapKind`)."""
+    continuous, sampled_kernel = _kernels()
+    n = len(ctrl)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
+    peaks = np.zeros((n, WINDOWS))
+    band_y, band_th = _bands(p)
+    y0 = np.ascontiguousarray(starts[:, 0], dtype=float)
+    th0 = np.ascontiguousarray(starts[:, 1], dtype=float)
+    ctrl = np.ascontiguousarray(ctrl, dtype=np.int64)
+    if mode == "continuous":
+        continuous(
+            ctrl, y0, th0, p, float(horizon), float(step), band_y, band_th, out_f, out_i, peaks
+        )
+    else:
+        frame_rate, latency, noise, spacing, seed = sampled
+        sampled_kernel(
+            ctrl, y0, th0, np.ascontiguousarray(lane_id, dtype=np.int64), p, float(horizon),
+            1.0 / float(frame_rate), int(latency), float(noise), float(spacing), int(seed),
+            band_y, band_th, out_f, out_i, peaks,
+        )  # fmt: skip
+    return out_f, out_i, peaks
+
+
+def _classify(out_i, peaks, look):
+    centres = (look[:, None] * 0.5) * (1.0 + (np.arange(WINDOWS) + 0.5) / WINDOWS)
+    outcome, rate = classify_peaks_batch(centres, peaks, 1.0, linear_stable=True)
+    outcome = np.where(out_i[:, 0] == UNDEFINED, Outcome.LEFT_DOMAIN.value, outcome)
+    outcome = np.where(out_i[:, 0] == NON_FINITE, Outcome.FAILED.value, outcome).astype(object)
+    return outcome, rate
+
+
+def _judge(out_f, out_i, peaks, look, horizon):
+    """Each lane's outcome from its tail, and which lanes to run over a longer record."""
+    outcome, rate = _classify(out_i, peaks, look)
+    # a bounded run still outside the band may be mid-manoeuvre: look again, a few times
+    outside = (outcome == "bounded") & (peaks[:, -1] > 1.0)
+    # a run that settles only inside the tail of its record is judged on a longer one
+    late = (out_i[:, 0] == OK) & (out_f[:, 2] > 0.5 * look)
+    bounded_look = float(get_default("direction.bounded_max_look"))
+    outside = (outside | late) & (look * 2 <= bounded_look * horizon)
+    max_look = float(get_default("outcome.max_look"))
+    again = unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon)
+    return outcome, rate, again | outside
+
+
+#: The directed line's maps for the one engine (:mod:`..numeric.maps`).
+KIND = engine.MapKind(
+    name="directed",
+    path=f"{__name__}:KIND",
+    table="direction",
+    n_float=6,
+    n_int=3,
+    n_peaks=WINDOWS,
+    carries=False,
+    carry_shape=lambda latency: (0, 0),
+    run=_run,
+    judge=_judge,
+)
+
+
 def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
     """Run the continuous loops (Eq. 10 with each law) from the given poses (RK4).
 
@@ -288,18 +352,8 @@ def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
         time outside the band (-1: never), peak ``|omega|``, least and
         largest ``y``; status, and (0, 0) sign changes (all, large); the tail's window peaks.
     """
-    continuous, _ = _kernels()
-    n = len(y0)
-    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
-    peaks = np.zeros((n, WINDOWS))
-    band_y, band_th = _bands(p)
-    continuous(
-        np.ascontiguousarray(ctrl, dtype=np.int64),
-        np.ascontiguousarray(y0, dtype=float),
-        np.ascontiguousarray(th0, dtype=float),
-        p, float(horizon), float(dt), band_y, band_th, out_f, out_i, peaks,
-    )  # fmt: skip
-    return out_f, out_i, peaks
+    starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
+    return _run("continuous", ctrl, starts, None, p, horizon, dt, None, None, 0)
 
 
 def run_sampled(ctrl, y0, th0, lane_id, p, horizon: float, settings):
@@ -327,21 +381,8 @@ def run_sampled(ctrl, y0, th0, lane_id, p, horizon: float, settings):
         the sign changes of ``omega`` near the reversed heading: all, and those
         between inputs of at least 10 % of ``omega_max`` on both sides.
     """
-    _, sampled = _kernels()
-    frame_rate, latency, noise, spacing, seed = settings
-    n = len(y0)
-    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
-    peaks = np.zeros((n, WINDOWS))
-    band_y, band_th = _bands(p)
-    sampled(
-        np.ascontiguousarray(ctrl, dtype=np.int64),
-        np.ascontiguousarray(y0, dtype=float),
-        np.ascontiguousarray(th0, dtype=float),
-        np.ascontiguousarray(lane_id, dtype=np.int64),
-        p, float(horizon), 1.0 / float(frame_rate), int(latency), float(noise), float(spacing),
-        int(seed), band_y, band_th, out_f, out_i, peaks,
-    )  # fmt: skip
-    return out_f, out_i, peaks
+    starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
+    return _run("sampled", ctrl, starts, lane_id, p, horizon, None, settings, None, 0)
 
 
 @dataclass(frozen=True)
@@ -360,7 +401,8 @@ class MapResult:
     peak_omega, y_low, y_high : numpy.ndarray
         Peak ``|omega|`` and the extremes of ``y``.
     status : numpy.ndarray
-        ``ok``, ``undefined`` or ``non_finite``.
+        ``ok``, ``left_domain`` (the law undefined) or ``non_finite``
+        (:data:`..numeric.status.MAP_CODES`).
     outcome : numpy.ndarray
         The outcome of each lane (:class:`..numeric.outcome.Outcome` names).
     growth_rate : numpy.ndarray
@@ -391,8 +433,9 @@ class MapResult:
 
 
 def run_map(
-    ctrl, y0, th0, p, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None
-):
+    ctrl, y0, th0, p, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None,
+    client=None,
+):  # fmt: skip
     """Run and classify every lane, looking longer where its fate is not settled (Eqs. 10, 14).
 
     Parameters
@@ -412,6 +455,8 @@ def run_map(
         (the same pose under each controller); default each lane its own.
     progress : callable, optional
         Called with the number of lanes done after each chunk.
+    client : distributed.Client, optional
+        Run the chunks on this Dask cluster (the same numbers as in this process).
 
     Returns
     -------
@@ -419,51 +464,16 @@ def run_map(
         Every lane; a lane that is still settling when ``outcome.max_look``
         horizons are used keeps its last verdict.
     """
-    n = len(y0)
-    ctrl = np.asarray(ctrl, dtype=np.int64)
     y0 = np.asarray(y0, dtype=float)
     th0 = np.asarray(th0, dtype=float)
-    lane_id = np.arange(n, dtype=np.int64) if pose_id is None else np.asarray(pose_id, np.int64)
-    out_f = np.zeros((n, 6))
-    out_i = np.zeros((n, 3), dtype=np.int64)
-    peaks = np.zeros((n, WINDOWS))
-    look = np.full(n, float(horizon))
-    chunk = int(get_default("direction.chunk"))
-
-    def run(idx, length):
-        for start in range(0, len(idx), chunk):
-            part = idx[start : start + chunk]
-            if sampled is None:
-                res = run_continuous(ctrl[part], y0[part], th0[part], p, length, dt)
-            else:
-                res = run_sampled(
-                    ctrl[part], y0[part], th0[part], lane_id[part], p, length, sampled
-                )
-            out_f[part], out_i[part], peaks[part] = res
-            if progress is not None:
-                progress(len(part))
-
-    run(np.arange(n), float(horizon))
-    max_look = float(get_default("outcome.max_look"))
-    bounded_look = float(get_default("direction.bounded_max_look"))
-    while True:
-        outcome, rate = _classify(out_i, peaks, look)
-        # a bounded run still outside the band may be mid-manoeuvre: look again, a few times
-        outside = (outcome == "bounded") & (peaks[:, -1] > 1.0)
-        # a run that settles only inside the tail of its record is judged on a longer one
-        late = (out_i[:, 0] == OK) & (out_f[:, 2] > 0.5 * look)
-        outside = (outside | late) & (look * 2 <= bounded_look * horizon)
-        again = unsettled_batch(outcome, rate, look) & (look * 2 <= max_look * horizon)
-        again = np.nonzero(again | outside)[0]
-        if again.size == 0:
-            break
-        look[again] *= 2
-        for length in np.unique(look[again]):
-            run(again[look[again] == length], float(length))
-    status = np.array(STATUS_NAMES, dtype=object)[out_i[:, 0]]
+    lanes = engine.run_lanes(
+        KIND, ctrl, np.stack([y0, th0], axis=1), p, horizon, dt=dt, sampled=sampled,
+        pose_id=pose_id, progress=progress, client=client,
+    )  # fmt: skip
+    out_f, out_i = lanes.out_f, lanes.out_i
     last = out_f[:, 2]
     return MapResult(
-        ctrl=ctrl,
+        ctrl=np.asarray(ctrl, dtype=np.int64),
         y0=y0,
         theta0=th0,
         final_y=out_f[:, 0],
@@ -472,23 +482,40 @@ def run_map(
         peak_omega=out_f[:, 3],
         y_low=out_f[:, 4],
         y_high=out_f[:, 5],
-        status=status,
-        outcome=outcome,
-        growth_rate=rate,
-        horizon=look,
+        status=np.array([str(s) for s in MAP_CODES], dtype=object)[out_i[:, 0]],
+        outcome=lanes.outcome,
+        growth_rate=lanes.rate,
+        horizon=lanes.look,
         flips=out_i[:, 1],
         large_flips=out_i[:, 2],
     )
 
 
-def _classify(out_i, peaks, look):
-    from ..numeric.outcome import Outcome
+def _reference(c, start, row, rtol, atol, *, p, horizon):
+    """One lane by DOP853 with the extremes of ``y`` located as events; its errors against ``row``."""
+    from scipy.integrate import solve_ivp
 
-    centres = (look[:, None] * 0.5) * (1.0 + (np.arange(WINDOWS) + 0.5) / WINDOWS)
-    outcome, rate = classify_peaks_batch(centres, peaks, 1.0, linear_stable=True)
-    outcome = np.where(out_i[:, 0] == UNDEFINED, Outcome.LEFT_DOMAIN.value, outcome)
-    outcome = np.where(out_i[:, 0] == NON_FINITE, Outcome.FAILED.value, outcome).astype(object)
-    return outcome, rate
+    fn = laws.kernel()
+    s = p[0]
+    mem = [0]
+
+    def rhs(_t, q):
+        w, _ok, mem[0] = fn(c, q[0], q[1], p, mem[0])
+        return [s * math.sin(q[1]), w]
+
+    def parallel(_t, q):  # y' = s sin(theta) = 0: the extremes of y, located exactly
+        return math.sin(q[1])
+
+    sol = solve_ivp(
+        rhs, (0.0, horizon), list(start), method="DOP853", rtol=rtol, atol=atol,
+        events=parallel,
+    )  # fmt: skip
+    ev = np.asarray(sol.y_events[0]).reshape(-1, 2)
+    yy = np.concatenate([[start[0], sol.y[0, -1]], ev[:, 0]])
+    return {
+        "max_state_error": max(abs(sol.y[0, -1] - row[0]), abs(sol.y[1, -1] - row[1])),
+        "max_extreme_error": max(abs(yy.min() - row[4]), abs(yy.max() - row[5])),
+    }
 
 
 def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
@@ -510,45 +537,11 @@ def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
         ``max_extreme_error`` (the extremes of ``y`` [m]), ``lanes``, and the
         reference's tolerances.
     """
-    from scipy.integrate import solve_ivp
-
-    rtol, atol = get_default("direction.reference_rtol"), get_default("direction.reference_atol")
-    out_f, out_i, _ = run_continuous(ctrl, y0, th0, p, horizon, dt)
-    fn = laws.kernel()
-    s = p[0]
-    worst_state = worst_ext = 0.0
-    used = 0
-    for k in range(len(y0)):
-        if out_i[k, 0] != OK:
-            continue
-
-        mem = [0]
-
-        def rhs(_t, q, c=int(ctrl[k]), mem=mem):
-            w, _ok, mem[0] = fn(c, q[0], q[1], p, mem[0])
-            return [s * math.sin(q[1]), w]
-
-        def parallel(_t, q):  # y' = s sin(theta) = 0: the extremes of y, located exactly
-            return math.sin(q[1])
-
-        sol = solve_ivp(
-            rhs, (0.0, horizon), [y0[k], th0[k]], method="DOP853", rtol=rtol, atol=atol,
-            events=parallel,
-        )  # fmt: skip
-        ev = np.asarray(sol.y_events[0]).reshape(-1, 2)
-        yy = np.concatenate([[y0[k], sol.y[0, -1]], ev[:, 0]])
-        worst_state = max(
-            worst_state, abs(sol.y[0, -1] - out_f[k, 0]), abs(sol.y[1, -1] - out_f[k, 1])
-        )
-        worst_ext = max(worst_ext, abs(yy.min() - out_f[k, 4]), abs(yy.max() - out_f[k, 5]))
-        used += 1
-    return {
-        "lanes": used,
-        "max_state_error": worst_state,
-        "max_extreme_error": worst_ext,
-        "reference_rtol": rtol,
-        "reference_atol": atol,
-    }
+    reference = partial(_reference, p=p, horizon=horizon)
+    starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
+    return engine.validate_lanes(
+        KIND, ctrl, starts, p, horizon, dt, reference, ("max_state_error", "max_extreme_error")
+    )
 
 
 def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, dt: float):
@@ -572,25 +565,12 @@ def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, 
     """
     fn = laws.kernel()
     s = p[0]
-    n = int(horizon / dt + 0.5)
-    out = np.full((n + 1, 5), np.nan)
-    q = np.array([0.0, y0, th0])
 
-    def rhs(q, mem):
+    def f(q, mem, _first):
         w, ok, mem = fn(ctrl, q[1], q[2], p, mem)
-        return np.array([s * math.cos(q[2]), s * math.sin(q[2]), w]), w, ok, mem
+        return np.array([s * math.cos(q[2]), s * math.sin(q[2]), w]), (w,), ok, mem
 
-    last = n
-    mem = 0
-    for i in range(n + 1):
-        k1, w, ok, mem = rhs(q, mem)
-        out[i] = (i * dt, q[0], q[1], q[2], w)
-        if not ok or i == n:
-            last = i
-            break
-        k2 = rhs(q + dt / 2 * k1, mem)[0]
-        k3 = rhs(q + dt / 2 * k2, mem)[0]
-        k4 = rhs(q + dt * k3, mem)[0]
-        q = q + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    out = out[: last + 1]
-    return {k: out[:, i] for i, k in enumerate(("t", "x", "y", "theta", "omega"))}
+    return engine.rk4_run(
+        f, (0.0, y0, th0), horizon, dt, lambda t, q, out: (t, q[0], q[1], q[2], out[0]),
+        ("t", "x", "y", "theta", "omega"),
+    )  # fmt: skip

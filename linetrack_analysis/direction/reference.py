@@ -1,6 +1,7 @@
 r"""The predictive reference: the least time to the settling band, with hard limits (CasADi Opti + IPOPT).
 
-For an initial pose, a minimum-time optimal control problem over the
+For an initial pose, a minimum-time optimal control problem
+(:func:`..numeric.least_time.solve_least_time`) over the
 unicycle (Eq. 10, RK4 on ``N`` equal intervals of a free final time ``T``)
 with the hard bounds ``y_min <= y <= y_max`` at the nodes and
 ``|omega| <= omega_max``, ending inside the settling band of the maps
@@ -19,6 +20,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..numeric.least_time import solve_least_time
 
 __all__ = ["MinimumTime", "minimum_time"]
 
@@ -97,55 +100,33 @@ def minimum_time(
         starts.append((warm_turns, True))  # the problem is not convex: both starts, the best wins
     for turns, warm in starts:
         goal = 2 * math.pi * turns
-        opti = ca.Opti()
-        X = opti.variable(2, intervals + 1)
-        U = opti.variable(1, intervals)
-        T = opti.variable()
-        h = T / intervals
 
-        def f(q, w):
-            return ca.vertcat(s * ca.sin(q[1]), w)
+        def constrain(opti, X, U, goal=goal):
+            opti.subject_to(opti.bounded(y_min, X[0, :], y_max))
+            opti.subject_to(opti.bounded(-omega_max, U, omega_max))
+            opti.subject_to(opti.bounded(-band_y, X[0, -1], band_y))
+            opti.subject_to(opti.bounded(goal - band_theta, X[1, -1], goal + band_theta))
 
-        for k in range(intervals):
-            q, w = X[:, k], U[0, k]
-            k1 = f(q, w)
-            k2 = f(q + h / 2 * k1, w)
-            k3 = f(q + h / 2 * k2, w)
-            k4 = f(q + h * k3, w)
-            opti.subject_to(X[:, k + 1] == q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-        opti.subject_to(X[:, 0] == ca.vertcat(y0, theta0))
-        opti.subject_to(opti.bounded(y_min, X[0, :], y_max))
-        opti.subject_to(opti.bounded(-omega_max, U, omega_max))
-        opti.subject_to(opti.bounded(-band_y, X[0, -1], band_y))
-        opti.subject_to(opti.bounded(goal - band_theta, X[1, -1], goal + band_theta))
-        opti.subject_to(opti.bounded(1e-3, T, 1e3))
-        if warm:
-            nodes = np.linspace(0.0, tg[-1], intervals + 1)
-            opti.set_initial(T, float(tg[-1]))
-            opti.set_initial(X[0, :], np.interp(nodes, tg, yg))
-            opti.set_initial(X[1, :], np.interp(nodes, tg, thg))
-            opti.set_initial(
-                U,
-                np.clip(
-                    np.diff(np.interp(nodes, tg, thg)) / (tg[-1] / intervals), -omega_max, omega_max
-                ),
-            )
-        else:
-            span = abs(goal - theta0) / omega_max + abs(y0) / max(abs(s), 1e-9) + 1.0
-            opti.set_initial(T, span)
-            opti.set_initial(X[0, :], np.linspace(y0, 0.0, intervals + 1))
-            opti.set_initial(X[1, :], np.linspace(theta0, goal, intervals + 1))
-        opti.minimize(T)
-        opti.solver(
-            "ipopt",
-            {"print_time": False, "expand": True},
-            {"print_level": 0, "sb": "yes", "max_iter": 500},
-        )
-        try:
-            sol = opti.solve()
-        except RuntimeError:
+        def initial(opti, X, U, T, warm=warm, goal=goal):
+            if warm:
+                nodes = np.linspace(0.0, tg[-1], intervals + 1)
+                opti.set_initial(T, float(tg[-1]))
+                opti.set_initial(X[0, :], np.interp(nodes, tg, yg))
+                opti.set_initial(X[1, :], np.interp(nodes, tg, thg))
+                rate = np.diff(np.interp(nodes, tg, thg)) / (tg[-1] / intervals)
+                opti.set_initial(U, np.clip(rate, -omega_max, omega_max))
+            else:
+                span = abs(goal - theta0) / omega_max + abs(y0) / max(abs(s), 1e-9) + 1.0
+                opti.set_initial(T, span)
+                opti.set_initial(X[0, :], np.linspace(y0, 0.0, intervals + 1))
+                opti.set_initial(X[1, :], np.linspace(theta0, goal, intervals + 1))
+
+        t_opt = solve_least_time(
+            lambda q, w: ca.vertcat(s * ca.sin(q[1]), w),
+            (y0, theta0), 1, intervals, constrain, initial, max_iter=500,
+        )  # fmt: skip
+        if t_opt is None:
             continue
-        t_opt = float(sol.value(T))
         if best is None or t_opt < best[0]:
             best = (t_opt, turns)
     if best is None:

@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import maps as engine
+from ..numeric.chunks import cluster
 from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
 from ..symbolic import directed
@@ -370,7 +372,7 @@ def _figures(name, res: maps.MapResult, feas, y_lo, y_hi, s, tol) -> ControllerF
     )
 
 
-def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
+def run_direction(scenario: Scenario, *, progress=None, scheduler=None) -> DirectionStudy:
     """Run the whole directed-line study (Section VII, problem 1; Eqs. 1, 3, 5, 10, 14).
 
     Parameters
@@ -379,6 +381,9 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
         With ``[limits]``; ``[direction]`` for gains and sizes.
     progress : callable, optional
         ``progress(lanes_done, lanes_total)``, for a progress bar.
+    scheduler : str, optional
+        Run the maps' chunks on Dask (``local:N`` or a scheduler's address,
+        :func:`..numeric.chunks.cluster`): the same study, byte for byte, as in this process.
 
     Returns
     -------
@@ -389,8 +394,15 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     ------
     DirectionError
         Without ``[limits]``, with ``s <= 0``, or limits that do not contain the line.
+    SchedulerError
+        For a ``scheduler`` that cannot be reached (before anything runs).
     """
     _check(scenario)
+    with cluster(scheduler) as client:
+        return _run_direction(scenario, progress, client)
+
+
+def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
     assert scenario.limits is not None
     dr = scenario.direction
     y_lo, y_hi = effective_limits(scenario)
@@ -400,11 +412,11 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     ys, ths, Y, TH = grid_poses(y_lo, y_hi, dr.n_y, dr.n_theta)
     hu, hl = laws.barrier_values(Y, TH, y_lo, y_hi, R)
     feas = (hu > 0) & (hl > 0)
-    n_ctrl = len(laws.controller_names())
+    names = laws.controller_names()
+    n_ctrl = len(names)
     n = Y.size
-    ctrl = np.repeat(np.arange(n_ctrl), n)
-    y0, th0 = np.tile(Y, n_ctrl), np.tile(TH, n_ctrl)
-    pose_id = np.tile(np.arange(n), n_ctrl)
+    ctrl, starts, pose_id = engine.lane_grid((Y, TH), n_ctrl)
+    y0, th0 = starts[:, 0], starts[:, 1]
     total = [0]
     budget = 2 * n * n_ctrl
 
@@ -415,33 +427,23 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
 
     tol = get_default("direction.violation_tol")
     t0 = time.perf_counter()
-    cont = maps.run_map(ctrl, y0, th0, p, dr.horizon, dt=dr.dt, progress=tick)
+    cont = maps.run_map(ctrl, y0, th0, p, dr.horizon, dt=dr.dt, progress=tick, client=client)
     t_cont = time.perf_counter() - t0
     feas_all = np.tile(feas, n_ctrl)
     # validation of the RK4 maps on sample lanes
     rng = np.random.default_rng(dr.seed)
     k = int(get_default("direction.validate"))
     validation: dict = {"violation_tol": tol, "controllers": {}}
-    for i, name in enumerate(laws.controller_names()):
-        lanes = np.nonzero(feas_all & (ctrl == i))[0]
-        pick = np.sort(rng.choice(lanes, size=min(k, lanes.size), replace=False))
+    for name, pick in engine.sample_lanes(rng, ctrl, feas_all, names, k).items():
         v = maps.validate(ctrl[pick], y0[pick], th0[pick], p, dr.horizon, dr.dt)
         # a crossing counts when deeper than the larger of the tolerance and 3x the validated error
         v["violation_depth"] = max(tol, 3.0 * float(v["max_extreme_error"]))
         v["ok"] = bool(v["max_extreme_error"] < v["violation_depth"])
         validation["controllers"][name] = v
     validation["ok"] = all(v["ok"] for v in validation["controllers"].values())
-    rows = tuple(
-        _figures(
-            name,
-            _subset(cont, ctrl == i),
-            feas,
-            y_lo,
-            y_hi,
-            scenario.s,
-            validation["controllers"][name]["violation_depth"],
-        )
-        for i, name in enumerate(laws.controller_names())
+    depths = {name: v["violation_depth"] for name, v in validation["controllers"].items()}
+    rows = engine.per_controller(
+        cont, names, lambda name, r: _figures(name, r, feas, y_lo, y_hi, scenario.s, depths[name])
     )
     # the camera's loop: noise on the two image points, latency, ours with a margin
     sn = scenario.sensor
@@ -458,30 +460,29 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
     settings = (frame_rate, latency, noise, scenario.spacing, dr.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
-        ctrl, y0, th0, p_noisy, dr.horizon, sampled=settings, pose_id=pose_id, progress=tick
-    )
+        ctrl, y0, th0, p_noisy, dr.horizon, sampled=settings, pose_id=pose_id, progress=tick,
+        client=client,
+    )  # fmt: skip
     t_noisy = time.perf_counter() - t0
     hu2, hl2 = laws.barrier_values(Y, TH, y_lo + margin, y_hi - margin, R)
     feas_m = (hu2 > 0) & (hl2 > 0)
-    noisy_rows = []
-    for i, name in enumerate(laws.controller_names()):
-        r = _subset(noisy, ctrl == i)
-        depth = validation["controllers"][name]["violation_depth"]  # the arcs are exact
-        viol = crossed(r, y_lo, y_hi, depth)
+
+    def noisy_row(name: str, r: maps.MapResult) -> NoisyFigures:
+        viol = crossed(r, y_lo, y_hi, depths[name])  # the arcs are exact
         held = held_in_band(r)
-        noisy_rows.append(
-            NoisyFigures(
-                name=name,
-                ours=name == "ours",
-                in_band_fraction=float((held & ~viol & feas).sum() / max(1, feas.sum())),
-                violations=int((viol & feas).sum()),
-                violations_inside_margin=int((viol & feas_m).sum()),
-                sign_changes=int(r.flips.sum()),
-                worst_sign_changes=int(r.flips.max()) if r.flips.size else 0,
-                chattering=int(r.large_flips.sum()),
-                worst_chattering=int(r.large_flips.max()) if r.large_flips.size else 0,
-            )
+        return NoisyFigures(
+            name=name,
+            ours=name == "ours",
+            in_band_fraction=float((held & ~viol & feas).sum() / max(1, feas.sum())),
+            violations=int((viol & feas).sum()),
+            violations_inside_margin=int((viol & feas_m).sum()),
+            sign_changes=int(r.flips.sum()),
+            worst_sign_changes=int(r.flips.max()) if r.flips.size else 0,
+            chattering=int(r.large_flips.sum()),
+            worst_chattering=int(r.large_flips.max()) if r.large_flips.size else 0,
         )
+
+    noisy_rows = engine.per_controller(noisy, names, noisy_row)
     reference = _reference(
         scenario, p, ys, ths, y_lo, y_hi, feas.reshape(len(ys), len(ths)), cont, n
     )
@@ -509,7 +510,7 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
         },
         proofs=[{"name": q.name, "claim": q.claim, "ok": q.ok} for q in directed.proofs()],
         controllers=rows,
-        noisy=tuple(noisy_rows),
+        noisy=noisy_rows,
         noise={
             "frame_rate": frame_rate,
             "latency_frames": latency,
@@ -531,10 +532,6 @@ def run_direction(scenario: Scenario, *, progress=None) -> DirectionStudy:
         params=p,
         paths=paths,
     )
-
-
-def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
-    return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
 
 
 def crossed(res: maps.MapResult, y_min: float, y_max: float, depth) -> np.ndarray:
@@ -644,46 +641,30 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
     path : str or pathlib.Path
         Where to write.
     """
-    import csv
-    import io
-
     res, nres = study.maps, study.noisy_maps
     n = study.feasible.size
     viol, nviol = study.crossings(), study.crossings(camera=True)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(
-        [
-            "controller", "y0", "theta0", "feasible", "outcome", "violated", "settling_time",
-            "path_length", "peak_omega", "y_low", "y_high", "look_horizon",
-            "camera_outcome", "camera_violated", "camera_sign_changes", "camera_chattering",
-        ]
-    )  # fmt: skip
     s = float(study.params[0])
-    for k in range(res.y0.size):
-        w.writerow(
-            [
-                laws.controller_names()[res.ctrl[k]],
-                f"{res.y0[k]:.6g}",
-                f"{res.theta0[k]:.6g}",
-                int(study.feasible[k % n]),
-                res.outcome[k],
-                int(viol[k]),
-                f"{res.settling_time[k]:.4g}",
-                f"{s * res.settling_time[k]:.4g}",
-                f"{res.peak_omega[k]:.6g}",
-                f"{res.y_low[k]:.6g}",
-                f"{res.y_high[k]:.6g}",
-                f"{res.horizon[k]:g}",
-                nres.outcome[k],
-                int(nviol[k]),
-                int(nres.flips[k]),
-                int(nres.large_flips[k]),
-            ]
-        )
-    from ..files import atomic_write
-
-    atomic_write(path, buf.getvalue())
+    names = laws.controller_names()
+    columns = [
+        ("controller", lambda k: names[res.ctrl[k]]),
+        ("y0", engine.cell(res.y0, ".6g")),
+        ("theta0", engine.cell(res.theta0, ".6g")),
+        ("feasible", lambda k: int(study.feasible[k % n])),
+        ("outcome", engine.cell(res.outcome)),
+        ("violated", engine.cell(viol, "int")),
+        ("settling_time", engine.cell(res.settling_time, ".4g")),
+        ("path_length", engine.cell(s * res.settling_time, ".4g")),
+        ("peak_omega", engine.cell(res.peak_omega, ".6g")),
+        ("y_low", engine.cell(res.y_low, ".6g")),
+        ("y_high", engine.cell(res.y_high, ".6g")),
+        ("look_horizon", engine.cell(res.horizon, "g")),
+        ("camera_outcome", engine.cell(nres.outcome)),
+        ("camera_violated", engine.cell(nviol, "int")),
+        ("camera_sign_changes", engine.cell(nres.flips, "int")),
+        ("camera_chattering", engine.cell(nres.large_flips, "int")),
+    ]
+    engine.write_lanes_csv(path, columns, res.y0.size)
 
 
 def verdicts(study: DirectionStudy) -> list[str]:

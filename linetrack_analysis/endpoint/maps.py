@@ -27,21 +27,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, partial
 
 import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import maps as engine
 from ..numeric.counter_noise import normal
 from ..numeric.rodas import JIT_OPTIONS
+from ..numeric.status import MAP_CODES, Status
 from . import laws
 
 __all__ = ["MapResult", "run_continuous", "run_map", "run_sampled", "trajectory", "validate"]
 
-#: status codes of a lane
-OK, LOST, NON_FINITE = 0, 1, 2
-STATUS_NAMES = ("ok", "lost", "non_finite")
+#: a lane's status codes (:data:`..numeric.status.MAP_CODES`): E left the image, a non-finite step
+OK, LOST, NON_FINITE = (
+    MAP_CODES.index(s) for s in (Status.OK, Status.LOST_LINE, Status.NON_FINITE)
+)
 _NF, _NI = 9, 3
 
 
@@ -283,10 +286,76 @@ def _criteria() -> tuple[float, float, float]:
     )
 
 
-def _carry(n: int, latency: int = 0, carry=None):
-    if carry is None:
-        return np.zeros((n, 8 + 2 * (latency + 1))), np.zeros((n, 4), dtype=np.int64)
-    return carry
+def _carry_shape(latency: int) -> tuple[int, int]:
+    return 8 + 2 * (latency + 1), 4
+
+
+def _carry(n: int, latency: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Zeroed carried state of ``n`` lanes (the latency buffer included)."""
+    wf, wi = _carry_shape(latency)
+    return np.zeros((n, wf)), np.zeros((n, wi), dtype=np.int64)
+
+
+def _run(mode, ctrl, starts, lane_id, prm, horizon, step, sampled, carry, start):
+    """One chunk of lanes on one kernel call: the engine's entry (:class:`..numeric.maps.MapKind`)."""
+    continuous, sampled_kernel = _kernels()
+    n = len(ctrl)
+    out_f = np.zeros((n, _NF))
+    out_i = np.zeros((n, _NI), dtype=np.int64)
+    park_e, park_th, tol = _criteria()
+    latency = 0 if mode == "continuous" else int(sampled[1])
+    cf, ci = _carry(n, latency) if carry is None else carry
+    ctrl = np.asarray(ctrl, np.int64)
+    p0, q0, th0 = (np.ascontiguousarray(starts[:, j], dtype=float) for j in range(3))
+    if mode == "continuous":
+        continuous(
+            ctrl, p0, q0, th0, prm, float(horizon), float(step), park_e, park_th, tol, out_f,
+            out_i, cf, ci, int(start),
+        )  # fmt: skip
+    else:
+        fps, latency, noise_px, line_length, seed = sampled
+        sampled_kernel(
+            ctrl, p0, q0, th0, np.asarray(lane_id, np.int64), prm, float(horizon), 1.0 / fps,
+            int(latency), float(noise_px), float(line_length), int(seed), park_e, park_th, tol,
+            out_f, out_i, cf, ci, int(start),
+        )  # fmt: skip
+    return out_f, out_i, np.zeros((n, 0))
+
+
+def _outcome(out_f, out_i, look) -> np.ndarray:
+    tail = float(get_default("endpoint.tail_fraction"))
+    ok = out_i[:, 0] == OK
+    parked = ok & (out_f[:, 3] <= (1.0 - tail) * look)
+    out = np.where(parked, "parked", "not_parked").astype(object)
+    out[out_i[:, 0] == LOST] = "lost"
+    out[out_i[:, 0] == NON_FINITE] = "failed"
+    return out
+
+
+def _judge(out_f, out_i, peaks, look, horizon):
+    """Each lane's outcome over its record's tail, and which lanes to go on with."""
+    outcome = _outcome(out_f, out_i, look)
+    max_look = float(get_default("endpoint.max_look"))
+    return outcome, None, (outcome == "not_parked") & (look * 2 <= max_look * horizon)
+
+
+#: The end point's maps for the one engine (:mod:`..numeric.maps`).
+KIND = engine.MapKind(
+    name="endpoint",
+    path=f"{__name__}:KIND",
+    table="endpoint",
+    n_float=_NF,
+    n_int=_NI,
+    n_peaks=0,
+    carries=True,
+    carry_shape=_carry_shape,
+    run=_run,
+    judge=_judge,
+)
+
+
+def _starts(p0, q0, th0) -> np.ndarray:
+    return np.stack([np.asarray(a, dtype=float) for a in (p0, q0, th0)], axis=1)
 
 
 def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None, start: int = 0):
@@ -316,17 +385,8 @@ def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None
         inside the image; ``out_i (n, 3)``: status, reversals, memory.
         Going on over a longer record gives what one run over it would.
     """
-    continuous, _ = _kernels()
-    n = len(p0)
-    out_f = np.zeros((n, _NF))
-    out_i = np.zeros((n, _NI), dtype=np.int64)
-    park_e, park_th, tol = _criteria()
-    cf, ci = _carry(n, 0, carry)
-    continuous(
-        np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
-        np.asarray(th0, float), prm, float(horizon), float(dt), park_e, park_th, tol, out_f, out_i,
-        cf, ci, int(start),
-    )  # fmt: skip
+    starts = _starts(p0, q0, th0)
+    out_f, out_i, _ = _run("continuous", ctrl, starts, None, prm, horizon, dt, None, carry, start)
     return out_f, out_i
 
 
@@ -357,19 +417,10 @@ def run_sampled(
     tuple of numpy.ndarray
         As :func:`run_continuous`.
     """
-    _, sampled = _kernels()
-    fps, latency, noise_px, line_length, seed = settings
-    n = len(p0)
-    out_f = np.zeros((n, _NF))
-    out_i = np.zeros((n, _NI), dtype=np.int64)
-    park_e, park_th, tol = _criteria()
-    cf, ci = _carry(n, int(latency), carry)
-    sampled(
-        np.asarray(ctrl, np.int64), np.asarray(p0, float), np.asarray(q0, float),
-        np.asarray(th0, float), np.asarray(lane_id, np.int64), prm, float(horizon), 1.0 / fps,
-        int(latency), float(noise_px), float(line_length), int(seed), park_e, park_th, tol,
-        out_f, out_i, cf, ci, int(start),
-    )  # fmt: skip
+    starts = _starts(p0, q0, th0)
+    out_f, out_i, _ = _run(
+        "sampled", ctrl, starts, lane_id, prm, horizon, None, settings, carry, start
+    )
     return out_f, out_i
 
 
@@ -392,7 +443,8 @@ class MapResult:
     reversals : numpy.ndarray
         Sign changes of ``s`` (between speeds above 1 % of ``s_max``).
     status : numpy.ndarray
-        ``ok``, ``lost`` (E left the image) or ``non_finite``.
+        ``ok``, ``lost_line`` (E left the image) or ``non_finite``
+        (:data:`..numeric.status.MAP_CODES`).
     outcome : numpy.ndarray
         ``parked``, ``not_parked``, ``lost`` or ``failed``.
     horizon : numpy.ndarray
@@ -417,19 +469,10 @@ class MapResult:
     horizon: np.ndarray
 
 
-def _outcome(out_f, out_i, look) -> np.ndarray:
-    tail = float(get_default("endpoint.tail_fraction"))
-    ok = out_i[:, 0] == OK
-    parked = ok & (out_f[:, 3] <= (1.0 - tail) * look)
-    out = np.where(parked, "parked", "not_parked").astype(object)
-    out[out_i[:, 0] == LOST] = "lost"
-    out[out_i[:, 0] == NON_FINITE] = "failed"
-    return out
-
-
 def run_map(
-    ctrl, p0, q0, th0, prm, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None
-):
+    ctrl, p0, q0, th0, prm, horizon: float, *, dt=None, sampled=None, pose_id=None, progress=None,
+    client=None,
+):  # fmt: skip
     """Run and classify every lane, looking longer where a run has not parked for good (Eq. 10).
 
     Parameters
@@ -448,6 +491,8 @@ def run_map(
         ``(n,)`` keys of the noise; default each lane its own.
     progress : callable, optional
         Called with the number of lanes done after each chunk.
+    client : distributed.Client, optional
+        Run the chunks on this Dask cluster (the same numbers as in this process).
 
     Returns
     -------
@@ -455,54 +500,18 @@ def run_map(
         Every lane; one not parked over its tail after ``endpoint.max_look``
         horizons is ``not_parked``.
     """
-    n = len(p0)
-    ctrl = np.asarray(ctrl, dtype=np.int64)
-    p0, q0, th0 = (np.asarray(a, dtype=float) for a in (p0, q0, th0))
-    lane_id = np.arange(n, dtype=np.int64) if pose_id is None else np.asarray(pose_id, np.int64)
-    out_f = np.zeros((n, _NF))
-    out_i = np.zeros((n, _NI), dtype=np.int64)
-    look = np.full(n, float(horizon))
-    chunk = int(get_default("endpoint.chunk"))
-    latency = 0 if sampled is None else int(sampled[1])
-    carry_f, carry_i = _carry(n, latency)
-    step = dt if sampled is None else 1.0 / sampled[0]
-
-    def run(idx, length, done=0.0):
-        """Run lanes to ``length``, going on from their state at ``done`` [s]."""
-        start = int(done / step + 0.5)
-        for first in range(0, len(idx), chunk):
-            part = idx[first : first + chunk]
-            cf, ci = carry_f[part], carry_i[part]
-            if sampled is None:
-                res = run_continuous(
-                    ctrl[part], p0[part], q0[part], th0[part], prm, length, dt, (cf, ci), start
-                )
-            else:
-                res = run_sampled(
-                    ctrl[part], p0[part], q0[part], th0[part], lane_id[part], prm, length, sampled,
-                    (cf, ci), start,
-                )  # fmt: skip
-            out_f[part], out_i[part] = res
-            carry_f[part], carry_i[part] = cf, ci
-            if progress is not None:
-                progress(len(part))
-
-    run(np.arange(n), float(horizon))
-    max_look = float(get_default("endpoint.max_look"))
-    while True:
-        outcome = _outcome(out_f, out_i, look)
-        again = np.nonzero((outcome == "not_parked") & (look * 2 <= max_look * horizon))[0]
-        if again.size == 0:
-            break
-        look[again] *= 2
-        for length in np.unique(look[again]):
-            run(again[look[again] == length], float(length), float(length) / 2)
+    starts = _starts(p0, q0, th0)
+    lanes = engine.run_lanes(
+        KIND, ctrl, starts, prm, horizon, dt=dt, sampled=sampled, pose_id=pose_id,
+        progress=progress, client=client,
+    )  # fmt: skip
+    out_f, out_i = lanes.out_f, lanes.out_i
     last = out_f[:, 3]
     return MapResult(
-        ctrl=ctrl,
-        p0=p0,
-        q0=q0,
-        theta0=th0,
+        ctrl=np.asarray(ctrl, dtype=np.int64),
+        p0=starts[:, 0],
+        q0=starts[:, 1],
+        theta0=starts[:, 2],
         final_p=out_f[:, 0],
         final_q=out_f[:, 1],
         final_theta=out_f[:, 2],
@@ -512,10 +521,58 @@ def run_map(
         path_length=out_f[:, 6],
         fov_margin=out_f[:, 7],
         reversals=out_i[:, 1],
-        status=np.array(STATUS_NAMES, dtype=object)[out_i[:, 0]],
-        outcome=outcome,
-        horizon=look,
+        status=np.array([str(s) for s in MAP_CODES], dtype=object)[out_i[:, 0]],
+        outcome=lanes.outcome,
+        horizon=lanes.look,
     )
+
+
+def _reference(c, start, row, rtol, atol, *, prm, horizon, dt):
+    """One lane by DOP853, the hybrid's switch located as an event; its errors against ``row``."""
+    from scipy.integrate import solve_ivp
+
+    if start[0] == 0.0 and start[1] == 0.0:
+        # E under the image centre: its bearing is undefined there, and the laws that use it
+        # turn at a rate that jumps with it; an adaptive reference would grind without end
+        return None
+    fn = laws.inputs_kernel()
+    hybrid = laws.hybrid_lanes()
+    radius = prm[laws.park_radius_slot()] if any(hybrid) else 0.0
+    _s, _w, mem0 = fn(c, start[0], start[1], start[2], prm, 0, True)
+    mem = [mem0]
+
+    def rhs(_t, z):
+        s, w, _ = fn(c, z[0], z[1], z[2], prm, mem[0], False)
+        return [-s - w * z[1], w * z[0], w]
+
+    def reach(_t, z):
+        return math.hypot(z[0], z[1]) - radius
+
+    reach.terminal = True
+    reach.direction = -1
+    z, t0, low = np.array(start, dtype=float), 0.0, np.inf
+    while True:
+        events = reach if (hybrid[c] and mem[0] == laws.MEM_APPROACH) else None
+        sol = solve_ivp(
+            rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol,
+            dense_output=True, events=events,
+        )  # fmt: skip
+        grid = np.linspace(t0, sol.t[-1], max(2, int((sol.t[-1] - t0) / dt) * 4 + 1))
+        zz = sol.sol(grid)
+        low = min(low, float(np.min(np.minimum.reduce(
+            [zz[0] - prm[3], prm[4] - zz[0], zz[1] - prm[5], prm[6] - zz[1]]
+        ))))  # fmt: skip
+        z, t0 = sol.y[:, -1], float(sol.t[-1])
+        if sol.status == 1 and t0 < horizon:
+            heading = math.atan2(math.sin(z[2]), math.cos(z[2]))
+            mem[0] = laws.MEM_SPIN if heading <= 0.0 else laws.MEM_SPIN_BACK
+            continue
+        break
+    return {
+        "max_position_error": float(np.max(np.abs(z[:2] - row[:2]))),
+        "max_heading_error": abs(float(z[2] - row[2])),
+        "max_margin_error": float(abs(low - row[7])),
+    }
 
 
 def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, float]:
@@ -543,66 +600,11 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
         the image [m]), ``lanes`` (the lanes where E stayed in the image) and
         the reference's tolerances.
     """
-    from scipy.integrate import solve_ivp
-
-    rtol = get_default("endpoint.reference_rtol")
-    atol = get_default("endpoint.reference_atol")
-    out_f, out_i = run_continuous(ctrl, p0, q0, th0, prm, horizon, dt)
-    fn = laws.inputs_kernel()
-    hybrid = laws.hybrid_lanes()
-    radius = prm[laws.park_radius_slot()] if any(hybrid) else 0.0
-    worst_pos = worst_head = worst_margin = 0.0
-    used = 0
-    for k in range(len(p0)):
-        if out_i[k, 0] != OK:
-            continue
-        if p0[k] == 0.0 and q0[k] == 0.0:
-            # E under the image centre: its bearing is undefined there, and the laws that use it
-            # turn at a rate that jumps with it; an adaptive reference would grind without end
-            continue
-        c = int(ctrl[k])
-        _s, _w, mem0 = fn(c, p0[k], q0[k], th0[k], prm, 0, True)
-        mem = [mem0]
-
-        def rhs(_t, z, c=c, mem=mem):
-            s, w, _ = fn(c, z[0], z[1], z[2], prm, mem[0], False)
-            return [-s - w * z[1], w * z[0], w]
-
-        def reach(_t, z):
-            return math.hypot(z[0], z[1]) - radius
-
-        reach.terminal = True
-        reach.direction = -1
-        z, t0, low = np.array([p0[k], q0[k], th0[k]]), 0.0, np.inf
-        while True:
-            events = reach if (hybrid[c] and mem[0] == laws.MEM_APPROACH) else None
-            sol = solve_ivp(
-                rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol,
-                dense_output=True, events=events,
-            )  # fmt: skip
-            grid = np.linspace(t0, sol.t[-1], max(2, int((sol.t[-1] - t0) / dt) * 4 + 1))
-            zz = sol.sol(grid)
-            low = min(low, float(np.min(np.minimum.reduce(
-                [zz[0] - prm[3], prm[4] - zz[0], zz[1] - prm[5], prm[6] - zz[1]]
-            ))))  # fmt: skip
-            z, t0 = sol.y[:, -1], float(sol.t[-1])
-            if sol.status == 1 and t0 < horizon:
-                heading = math.atan2(math.sin(z[2]), math.cos(z[2]))
-                mem[0] = laws.MEM_SPIN if heading <= 0.0 else laws.MEM_SPIN_BACK
-                continue
-            break
-        worst_pos = max(worst_pos, float(np.max(np.abs(z[:2] - out_f[k, :2]))))
-        worst_head = max(worst_head, abs(float(z[2] - out_f[k, 2])))
-        worst_margin = max(worst_margin, float(abs(low - out_f[k, 7])))
-        used += 1
-    return {
-        "lanes": used,
-        "max_position_error": worst_pos,
-        "max_heading_error": worst_head,
-        "max_margin_error": worst_margin,
-        "reference_rtol": rtol,
-        "reference_atol": atol,
-    }
+    reference = partial(_reference, prm=prm, horizon=horizon, dt=dt)
+    errors = ("max_position_error", "max_heading_error", "max_margin_error")
+    return engine.validate_lanes(
+        KIND, ctrl, _starts(p0, q0, th0), prm, horizon, dt, reference, errors
+    )
 
 
 def trajectory(
@@ -628,27 +630,16 @@ def trajectory(
         relative to E); shorter if E left the image.
     """
     fn = laws.inputs_kernel()
-    n = int(horizon / dt + 0.5)
-    rows = []
-    z = np.array([p0, q0, th0], dtype=float)
-    mem = 0
+    tol = _criteria()[2]
 
-    def f(z, mem, update):
-        s, w, mem = fn(int(ctrl), z[0], z[1], z[2], prm, mem, update)
-        return np.array([-s - w * z[1], w * z[0], w]), s, w, mem
+    def f(z, mem, first):
+        s, w, mem = fn(int(ctrl), z[0], z[1], z[2], prm, mem, first)
+        inside = min(z[0] - prm[3], prm[4] - z[0], z[1] - prm[5], prm[6] - z[1]) >= -tol
+        return np.array([-s - w * z[1], w * z[0], w]), (s, w), inside, mem
 
-    for i in range(n + 1):
-        k1, s, w, mem = f(z, mem, True)
+    def row(t, z, out):
         c, sn = math.cos(z[2]), math.sin(z[2])
-        rows.append(
-            (i * dt, z[0], z[1], z[2], -(z[0] * c + z[1] * sn), -(z[0] * sn - z[1] * c), s, w)
-        )
-        inside = min(z[0] - prm[3], prm[4] - z[0], z[1] - prm[5], prm[6] - z[1]) >= -_criteria()[2]
-        if i == n or not inside:
-            break
-        k2 = f(z + dt / 2 * k1, mem, False)[0]
-        k3 = f(z + dt / 2 * k2, mem, False)[0]
-        k4 = f(z + dt * k3, mem, False)[0]
-        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    arr = np.array(rows)
-    return {k: arr[:, i] for i, k in enumerate(("t", "p", "q", "theta", "x", "y", "s", "omega"))}
+        return (t, z[0], z[1], z[2], -(z[0] * c + z[1] * sn), -(z[0] * sn - z[1] * c), *out)
+
+    names = ("t", "p", "q", "theta", "x", "y", "s", "omega")
+    return engine.rk4_run(f, (p0, q0, th0), horizon, dt, row, names)

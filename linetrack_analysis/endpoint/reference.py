@@ -1,6 +1,7 @@
 r"""The predictive reference: the least time to park, with hard input and field-of-view bounds.
 
-For a start, a minimum-time optimal control problem (CasADi Opti + IPOPT)
+For a start, a minimum-time optimal control problem (CasADi Opti + IPOPT,
+:func:`..numeric.least_time.solve_least_time`)
 on the image features (:func:`..symbolic.endpoint.feature_dynamics`, RK4 on
 ``N`` equal intervals of a free final time ``T``) with ``|s| <= s_max``,
 ``|omega| <= omega_max``, the end point inside the image rectangle at every
@@ -21,6 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..numeric.least_time import solve_least_time
 
 __all__ = ["INTERVALS", "least_time"]
 
@@ -70,55 +73,35 @@ def least_time(
     turns_options = sorted({0, int(math.copysign(1, theta0)) if theta0 != 0 else 0})
     for turns in turns_options:
         goal = 2 * math.pi * turns
-        opti = ca.Opti()
-        X = opti.variable(3, intervals + 1)
-        U = opti.variable(2, intervals)
-        T = opti.variable()
-        h = T / intervals
 
-        def f(z, u):
-            return ca.vertcat(-u[0] - u[1] * z[1], u[1] * z[0], u[1])
+        def constrain(opti, X, U, goal=goal):
+            opti.subject_to(opti.bounded(rect[0], X[0, :], rect[1]))
+            opti.subject_to(opti.bounded(rect[2], X[1, :], rect[3]))
+            opti.subject_to(opti.bounded(-s_max, U[0, :], s_max))
+            opti.subject_to(opti.bounded(-omega_max, U[1, :], omega_max))
+            opti.subject_to(X[0, -1] ** 2 + X[1, -1] ** 2 <= park_distance**2)
+            opti.subject_to(opti.bounded(goal - park_heading, X[2, -1], goal + park_heading))
 
-        for k in range(intervals):
-            z, u = X[:, k], U[:, k]
-            k1 = f(z, u)
-            k2 = f(z + h / 2 * k1, u)
-            k3 = f(z + h / 2 * k2, u)
-            k4 = f(z + h * k3, u)
-            opti.subject_to(X[:, k + 1] == z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-        opti.subject_to(X[:, 0] == ca.vertcat(p0, q0, theta0))
-        opti.subject_to(opti.bounded(rect[0], X[0, :], rect[1]))
-        opti.subject_to(opti.bounded(rect[2], X[1, :], rect[3]))
-        opti.subject_to(opti.bounded(-s_max, U[0, :], s_max))
-        opti.subject_to(opti.bounded(-omega_max, U[1, :], omega_max))
-        opti.subject_to(X[0, -1] ** 2 + X[1, -1] ** 2 <= park_distance**2)
-        opti.subject_to(opti.bounded(goal - park_heading, X[2, -1], goal + park_heading))
-        opti.subject_to(opti.bounded(1e-3, T, 1e3))
-        if guess is not None and round(float(guess["theta"][-1]) / (2 * math.pi)) == turns:
-            tg = guess["t"]
-            nodes = np.linspace(0.0, tg[-1], intervals + 1)
-            opti.set_initial(T, float(tg[-1]))
-            for i, key in enumerate(("p", "q", "theta")):
-                opti.set_initial(X[i, :], np.interp(nodes, tg, guess[key]))
-            for i, key in enumerate(("s", "omega")):
-                opti.set_initial(U[i, :], np.interp(nodes[:-1], tg, guess[key]))
-        else:
-            e0 = math.hypot(p0, q0)
-            opti.set_initial(T, abs(goal - theta0) / omega_max + e0 / s_max + 1.0)
-            opti.set_initial(X[0, :], np.linspace(p0, 0.0, intervals + 1))
-            opti.set_initial(X[1, :], np.linspace(q0, 0.0, intervals + 1))
-            opti.set_initial(X[2, :], np.linspace(theta0, goal, intervals + 1))
-        opti.minimize(T)
-        opti.solver(
-            "ipopt",
-            {"print_time": False, "expand": True},
-            {"print_level": 0, "sb": "yes", "max_iter": 1000},
-        )
-        try:
-            sol = opti.solve()
-        except RuntimeError:
-            continue
-        t_opt = float(sol.value(T))
-        if best is None or t_opt < best:
+        def initial(opti, X, U, T, goal=goal, turns=turns):
+            if guess is not None and round(float(guess["theta"][-1]) / (2 * math.pi)) == turns:
+                tg = guess["t"]
+                nodes = np.linspace(0.0, tg[-1], intervals + 1)
+                opti.set_initial(T, float(tg[-1]))
+                for i, key in enumerate(("p", "q", "theta")):
+                    opti.set_initial(X[i, :], np.interp(nodes, tg, guess[key]))
+                for i, key in enumerate(("s", "omega")):
+                    opti.set_initial(U[i, :], np.interp(nodes[:-1], tg, guess[key]))
+            else:
+                e0 = math.hypot(p0, q0)
+                opti.set_initial(T, abs(goal - theta0) / omega_max + e0 / s_max + 1.0)
+                opti.set_initial(X[0, :], np.linspace(p0, 0.0, intervals + 1))
+                opti.set_initial(X[1, :], np.linspace(q0, 0.0, intervals + 1))
+                opti.set_initial(X[2, :], np.linspace(theta0, goal, intervals + 1))
+
+        t_opt = solve_least_time(
+            lambda z, u: ca.vertcat(-u[0] - u[1] * z[1], u[1] * z[0], u[1]),
+            (p0, q0, theta0), 2, intervals, constrain, initial, max_iter=1000,
+        )  # fmt: skip
+        if t_opt is not None and (best is None or t_opt < best):
             best = t_opt
     return best

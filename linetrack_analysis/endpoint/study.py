@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import maps as engine
+from ..numeric.chunks import cluster
 from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
 from ..symbolic import endpoint as sym
@@ -288,11 +290,7 @@ def _figures(name: str, res: maps.MapResult) -> ControllerFigures:
     )
 
 
-def _subset(res: maps.MapResult, mask: np.ndarray) -> maps.MapResult:
-    return maps.MapResult(**{k: getattr(res, k)[mask] for k in res.__dataclass_fields__})
-
-
-def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
+def run_endpoint(scenario: Scenario, *, progress=None, scheduler=None) -> EndpointStudy:
     """Run the whole end-point study (Section VII, problem 2; Eqs. 1, 10).
 
     Parameters
@@ -301,6 +299,9 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
         With ``[sensor]`` and ``[limits]`` ``s_max``, ``omega_max``; ``[endpoint]`` for gains and sizes.
     progress : callable, optional
         ``progress(lanes_done, lanes_total)``, for a progress bar.
+    scheduler : str, optional
+        Run the maps' chunks on Dask (``local:N`` or a scheduler's address,
+        :func:`..numeric.chunks.cluster`): the same study, byte for byte, as in this process.
 
     Returns
     -------
@@ -311,8 +312,15 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     ------
     EndpointError
         Without ``[sensor]`` or ``limits.s_max``, or a park radius that does not fit.
+    SchedulerError
+        For a ``scheduler`` that cannot be reached (before anything runs).
     """
     rect = _check(scenario)
+    with cluster(scheduler) as client:
+        return _run_endpoint(scenario, rect, progress, client)
+
+
+def _run_endpoint(scenario: Scenario, rect, progress, client) -> EndpointStudy:
     ep, lim, sn = scenario.endpoint, scenario.limits, scenario.sensor
     assert lim is not None and sn is not None
     prm = laws.parameters(scenario, rect)
@@ -324,11 +332,11 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
     U, Vv, TH = np.meshgrid(us, vs, ths, indexing="ij")
     k = scenario.h / scenario.f
     P, Q, TH = (U * k).ravel(), (Vv * k).ravel(), TH.ravel()
-    n_ctrl = len(laws.controller_names())
+    names = laws.controller_names()
+    n_ctrl = len(names)
     n = P.size
-    ctrl = np.repeat(np.arange(n_ctrl), n)
-    p0, q0, th0 = np.tile(P, n_ctrl), np.tile(Q, n_ctrl), np.tile(TH, n_ctrl)
-    pose_id = np.tile(np.arange(n), n_ctrl)
+    ctrl, starts, pose_id = engine.lane_grid((P, Q, TH), n_ctrl)
+    p0, q0, th0 = starts[:, 0], starts[:, 1], starts[:, 2]
     total = [0]
     budget = 2 * n * n_ctrl
 
@@ -338,14 +346,12 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
             progress(total[0], max(budget, total[0]))
 
     t0 = time.perf_counter()
-    cont = maps.run_map(ctrl, p0, q0, th0, prm, ep.horizon, dt=ep.dt, progress=tick)
+    cont = maps.run_map(ctrl, p0, q0, th0, prm, ep.horizon, dt=ep.dt, progress=tick, client=client)
     t_cont = time.perf_counter() - t0
     rng = np.random.default_rng(ep.seed)
     m = int(get_default("endpoint.validate"))
     validation: dict = {"controllers": {}}
-    for i, name in enumerate(laws.controller_names()):
-        lanes = np.nonzero(ctrl == i)[0]
-        pick = np.sort(rng.choice(lanes, size=min(m, lanes.size), replace=False))
+    for name, pick in engine.sample_lanes(rng, ctrl, None, names, m).items():
         validation["controllers"][name] = maps.validate(
             ctrl[pick], p0[pick], q0[pick], th0[pick], prm, ep.horizon, ep.dt
         )
@@ -358,19 +364,16 @@ def run_endpoint(scenario: Scenario, *, progress=None) -> EndpointStudy:
         and validation["max_heading_error"]
         < 0.1 * math.radians(get_default("endpoint.park_heading_deg"))
     )
-    rows = tuple(
-        _figures(name, _subset(cont, ctrl == i)) for i, name in enumerate(laws.controller_names())
-    )
+    rows = engine.per_controller(cont, names, _figures)
     fps = float(sn.frame_rate or 0.0)
     settings = (fps, sn.latency_frames, sn.noise_px, ep.line_length, ep.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
-        ctrl, p0, q0, th0, prm, ep.horizon, sampled=settings, pose_id=pose_id, progress=tick
-    )
+        ctrl, p0, q0, th0, prm, ep.horizon, sampled=settings, pose_id=pose_id, progress=tick,
+        client=client,
+    )  # fmt: skip
     t_noisy = time.perf_counter() - t0
-    noisy_rows = tuple(
-        _figures(name, _subset(noisy, ctrl == i)) for i, name in enumerate(laws.controller_names())
-    )
+    noisy_rows = engine.per_controller(noisy, names, _figures)
     reference = _reference(scenario, prm, rect, cont, n, P, Q, TH)
     paths = _paths(prm, rect, ep.horizon, ep.dt)
     br = sym.brockett()
@@ -502,47 +505,28 @@ def write_maps_csv(study: EndpointStudy, path) -> None:
     path : str or pathlib.Path
         Where to write.
     """
-    import csv
-    import io
-
     res, nres = study.maps, study.noisy_maps
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(
-        [
-            "controller", "p0", "q0", "theta0", "outcome", "park_time", "path_length", "peak_s",
-            "peak_omega", "reversals", "fov_margin", "look_horizon", "camera_outcome",
-            "camera_park_time", "camera_path_length", "camera_peak_s", "camera_peak_omega",
-            "camera_reversals", "camera_fov_margin",
-        ]
-    )  # fmt: skip
-    for k in range(res.p0.size):
-        w.writerow(
-            [
-                laws.controller_names()[res.ctrl[k]],
-                f"{res.p0[k]:.6g}",
-                f"{res.q0[k]:.6g}",
-                f"{res.theta0[k]:.6g}",
-                res.outcome[k],
-                f"{res.park_time[k]:.4g}",
-                f"{res.path_length[k]:.4g}",
-                f"{res.peak_s[k]:.4g}",
-                f"{res.peak_omega[k]:.4g}",
-                int(res.reversals[k]),
-                f"{res.fov_margin[k]:.4g}",
-                f"{res.horizon[k]:g}",
-                nres.outcome[k],
-                f"{nres.park_time[k]:.4g}",
-                f"{nres.path_length[k]:.4g}",
-                f"{nres.peak_s[k]:.4g}",
-                f"{nres.peak_omega[k]:.4g}",
-                int(nres.reversals[k]),
-                f"{nres.fov_margin[k]:.4g}",
-            ]
-        )
-    from ..files import atomic_write
+    names = laws.controller_names()
+    columns = [
+        ("controller", lambda k: names[res.ctrl[k]]),
+        *((axis, engine.cell(getattr(res, axis), ".6g")) for axis in ("p0", "q0", "theta0")),
+        *((name, engine.cell(getattr(res, name), fmt)) for name, fmt in _CSV_FIELDS),
+        ("look_horizon", engine.cell(res.horizon, "g")),
+        *((f"camera_{name}", engine.cell(getattr(nres, name), fmt)) for name, fmt in _CSV_FIELDS),
+    ]
+    engine.write_lanes_csv(path, columns, res.p0.size)
 
-    atomic_write(path, buf.getvalue())
+
+#: The CSV's columns of each map, with their formats (None: as it is; ``int``: a whole number).
+_CSV_FIELDS = (
+    ("outcome", None),
+    ("park_time", ".4g"),
+    ("path_length", ".4g"),
+    ("peak_s", ".4g"),
+    ("peak_omega", ".4g"),
+    ("reversals", "int"),
+    ("fov_margin", ".4g"),
+)
 
 
 def verdicts(study: EndpointStudy) -> list[str]:

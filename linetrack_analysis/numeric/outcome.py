@@ -66,6 +66,7 @@ __all__ = [
     "classify_peaks",
     "classify_peaks_batch",
     "look_longer",
+    "look_longer_lanes",
     "outcome_of",
     "unsettled_batch",
 ]
@@ -379,3 +380,60 @@ def look_longer(
             return verdict
         previous = verdict
     return previous
+
+
+def look_longer_lanes(
+    run: Callable[[np.ndarray, float, float], None],
+    judge: Callable[[np.ndarray], tuple],
+    n: int,
+    horizon: float,
+) -> tuple[np.ndarray, tuple]:
+    """The rule of the longer look over a batch of runs of Eq. (10): :func:`look_longer` per lane.
+
+    Every lane is run over the first record; then, as long as ``judge`` names
+    lanes whose fate is not settled, those lanes are run over a record twice as
+    long as their last (grouped by length) and judged again. ``judge`` decides
+    both the verdict and how far a lane may look (its kind's longest look).
+
+    Parameters
+    ----------
+    run : callable
+        ``run(lanes, length, done)``: run the lanes (indices) over a record of
+        ``length`` seconds; ``done`` is where their last record ended (a kernel
+        that carries its state goes on from there).
+    judge : callable
+        ``judge(look) -> (outcome, rate, again)`` with ``look`` each lane's record
+        length; ``again`` (bool per lane) names the lanes to look at longer.
+    n : int
+        How many lanes.
+    horizon : float
+        The first record's length [s].
+
+    Returns
+    -------
+    tuple
+        ``(look, verdict)``: each lane's last record length [s] and the last ``judge`` result.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> state = np.zeros(3)
+    >>> def run(lanes, length, done):  # a lane "settles" once its record is 40 s long
+    ...     state[lanes] = length
+    >>> def judge(look):
+    ...     settled = state >= np.array([10.0, 40.0, 1e9])
+    ...     return settled, None, ~settled & (look * 2 <= 80.0)
+    >>> look, (settled, _, _) = look_longer_lanes(run, judge, 3, 10.0)
+    >>> look.tolist(), settled.tolist()
+    ([10.0, 40.0, 80.0], [True, True, False])
+    """
+    look = np.full(n, float(horizon))
+    run(np.arange(n), float(horizon), 0.0)
+    while True:
+        verdict = judge(look)
+        again = np.nonzero(verdict[-1])[0]
+        if again.size == 0:
+            return look, verdict
+        look[again] *= 2
+        for length in np.unique(look[again]):
+            run(again[look[again] == length], float(length), float(length) / 2)

@@ -2,7 +2,8 @@
 
 A :class:`Status` is a ``str`` (``StrEnum``), so it is written as its value in
 JSON and CSV (``"ok"``, ``"left_domain"``, ...). The batch simulator's numba
-kernel reports integer codes; :data:`BATCH_CODES` is their meaning, in order.
+kernel reports integer codes; :data:`BATCH_CODES` is their meaning, in order, and
+:data:`MAP_CODES` that of the Section VII maps' kernels.
 
 "Undefined" has one meaning throughout the API: ``None`` for a scalar or a
 record field (an overshoot from a zero start, a run that never settled), NaN
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["BATCH_CODES", "Status"]
+__all__ = ["BATCH_CODES", "MAP_CODES", "Status"]
 
 
 class Status(StrEnum):
@@ -57,6 +58,15 @@ class Status(StrEnum):
 BATCH_CODES: tuple[Status, ...] = (
     Status.OK,
     Status.TOO_MANY_STEPS,
+    Status.LEFT_DOMAIN,
+    Status.NON_FINITE,
+    Status.LOST_LINE,
+)
+
+#: The Section VII maps' integer codes (:mod:`.maps`): ``MAP_CODES[code]`` is the status
+#: (``left_domain``: the law is undefined there; ``lost_line``: the end point left the image).
+MAP_CODES: tuple[Status, ...] = (
+    Status.OK,
     Status.LEFT_DOMAIN,
     Status.NON_FINITE,
     Status.LOST_LINE,

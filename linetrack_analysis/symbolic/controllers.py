@@ -39,7 +39,9 @@ __all__ = [
     "KINDS",
     "Controller",
     "Parameter",
+    "Proof",
     "extra",
+    "is_zero",
     "names",
     "register",
     "registered",
@@ -66,6 +68,44 @@ DOMAINS = (None, "half_plane")
 AT_BARRIER = (None, "clip")
 #: Hybrid modes (``approach_spin``: the law, then a spin in place near the goal).
 HYBRIDS = (None, "approach_spin")
+
+
+@dataclass(frozen=True)
+class Proof:
+    """One symbolic claim and whether sympy confirmed it.
+
+    Attributes
+    ----------
+    name : str
+        A short identifier.
+    claim : str
+        What is claimed, in words.
+    ok : bool
+        Whether sympy confirmed it.
+    detail : str
+        The expression that was checked (its residual, or the closed form).
+    """
+
+    name: str
+    claim: str
+    ok: bool
+    detail: str
+
+
+def is_zero(expr: sp.Expr) -> bool:
+    """Whether sympy shows an expression to be identically zero (the residual of a claim; no equation).
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The residual.
+
+    Returns
+    -------
+    bool
+        True where simplification, with the trigonometric identities expanded, gives 0.
+    """
+    return sp.simplify(sp.expand_trig(sp.simplify(expr))) == 0
 
 
 @dataclass(frozen=True)

@@ -63,12 +63,12 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cache
 
 import sympy as sp
 
-from .controllers import Controller, Parameter, register
+from .controllers import Controller, Parameter, Proof, register
+from .controllers import is_zero as _is_zero
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
 from .symbols import K1, K2, K3, c1, c3, f, h, lam, omega, omega_max, s, theta, y
@@ -105,28 +105,6 @@ CONTROLLERS: dict[str, str] = {
     "blf": "barrier Lyapunov law, V = (k_b/2) ln(b^2/(b^2 - y^2)) + 1 - cos(theta)",
     "ours": "smooth course law -k_d sin(theta - theta_d) with a closed-form safety filter",
 }
-
-
-@dataclass(frozen=True)
-class Proof:
-    """One symbolic claim and whether sympy confirmed it.
-
-    Attributes
-    ----------
-    name : str
-        A short identifier.
-    claim : str
-        What is claimed, in words.
-    ok : bool
-        Whether sympy confirmed it.
-    detail : str
-        The expression that was checked (its residual, or the closed form).
-    """
-
-    name: str
-    claim: str
-    ok: bool
-    detail: str
 
 
 @cache
@@ -344,10 +322,6 @@ def closed_loop(name: str) -> sp.Matrix:
         ``[s sin(theta), omega(y, theta)]``.
     """
     return sp.Matrix([s * sp.sin(theta), law(name)])
-
-
-def _is_zero(expr: sp.Expr) -> bool:
-    return sp.simplify(sp.expand_trig(sp.simplify(expr))) == 0
 
 
 def _jacobian_at(name: str, point: dict) -> sp.Matrix:

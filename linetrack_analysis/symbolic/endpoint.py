@@ -66,8 +66,9 @@ from functools import cache
 
 import sympy as sp
 
-from .controllers import Controller, Parameter, register
-from .directed import Proof, directed_feature
+from .controllers import Controller, Parameter, Proof, register
+from .controllers import is_zero as _is_zero
+from .directed import directed_feature
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
 from .symbols import c1, c3, f, h, omega, s, theta, x, y
@@ -306,10 +307,6 @@ def fov_rate_limit() -> sp.Expr:
         lateral one.
     """
     return k * a**3 / (b**2 * sp.sqrt(a**2 + b**2))
-
-
-def _is_zero(expr: sp.Expr) -> bool:
-    return sp.simplify(sp.expand_trig(sp.simplify(expr))) == 0
 
 
 @cache
