@@ -56,9 +56,11 @@ import numpy as np
 import sympy as sp
 
 from ..defaults import get_default
-from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic import geometry, kinematics
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 from . import dop853, rodas
+from .linear_forms import line_law
 from .rodas import JIT_OPTIONS
 from .status import BATCH_CODES, Status
 
@@ -172,13 +174,18 @@ def _sign(v):
     return 1.0 if v > 0 else (-1.0 if v < 0 else 0.0)
 
 
-@cache
-def closed_loop_functions():
-    """The closed loop, Eqs. (11) + (14), and its Jacobian as numba functions (compiled once).
+def closed_loop_functions(controller: str | Controller = "paper"):
+    """The closed loop, Eq. (11) + a line law (Eq. 14), and its Jacobian as numba functions.
 
-    Eq. (11) with Eq. (14) substituted but not simplified: ``cse`` then shares
+    Eq. (11) with the law substituted but not simplified: ``cse`` then shares
     omega and its denominator between the two rates and the Jacobian (fewer
-    divisions).
+    divisions). Compiled once per law (the cache is keyed by the declaration).
+
+    Parameters
+    ----------
+    controller : str or Controller
+        A registered ``line`` law (:func:`.linear_forms.line_law`); the paper's Eq. (14)
+        by default.
 
     Returns
     -------
@@ -186,7 +193,12 @@ def closed_loop_functions():
         ``(rhs, jac)``: ``rhs(c1, c3, K1, K2, K3, f, h, s) -> (dc1, dc3)`` and
         ``jac(...) -> (j00, j01, j10, j11)``.
     """
-    loop = kinematics.image_dynamics().subs(omega, lyapunov.control_law())
+    return _closed_loop_functions(line_law(controller))
+
+
+@cache
+def _closed_loop_functions(law: Controller):
+    loop = kinematics.image_dynamics().subs(omega, law.omega)
     jac = loop.jacobian(sp.Matrix([c1, c3]))
     rhs_fn = _compiled((loop[0], loop[1]))
     jac_fn = _compiled((jac[0, 0], jac[0, 1], jac[1, 0], jac[1, 1]))
@@ -194,18 +206,21 @@ def closed_loop_functions():
 
 
 @cache
-def _kernel():
-    """Compile the batch kernel (once per process) from the sympy derivation."""
-    rhs_fn, jac_fn = closed_loop_functions()
-    omega_fn = _compiled((lyapunov.control_law(),))
+def _kernel(law: Controller):
+    """Compile the batch kernel (once per process and law) from the sympy derivation."""
+    rhs_fn, jac_fn = _closed_loop_functions(law)
+    omega_fn = _compiled((law.omega,))
     # d omega / dt along the loop: where it changes sign inside a DOP853 step, |omega| may peak
-    law = lyapunov.control_law()
-    loop = kinematics.image_dynamics().subs(omega, law)
-    omega_rate_fn = _compiled((sp.diff(law, c1) * loop[0] + sp.diff(law, c3) * loop[1],))
+    plant = kinematics.image_dynamics()
+    loop = plant.subs(omega, law.omega)
+    omega_rate_fn = _compiled(
+        (sp.diff(law.omega, c1) * loop[0] + sp.diff(law.omega, c3) * loop[1],)
+    )
     y_fn = _compiled((geometry.lateral_offset_from_image(),))
     # Bounds that let a DOP853 step skip its dense output (see ``rise_bound``), both derived:
-    # |omega| <= |dc1/dt| and |y| <= |y(0, c3)| = y_scale |c3|.
-    omega_over_rate = sp.simplify(law / loop[0])
+    # |omega| <= |dc1/dt| and |y| <= |y(0, c3)| = y_scale |c3|. The first is Eq. (11)'s, so it
+    # holds for every law: dc1/dt = -(1 + c1^2) omega.
+    omega_over_rate = sp.simplify(omega / plant[0])
     if sp.simplify(omega_over_rate + 1 / (1 + c1**2)) != 0:
         raise AssertionError(f"omega / (dc1/dt) is {omega_over_rate}, not -1/(1 + c1^2)")
     y_expr = geometry.lateral_offset_from_image()
@@ -630,8 +645,10 @@ def _kernel():
     return run
 
 
-def explicit_lanes(params: np.ndarray, horizon: float) -> np.ndarray:
-    """Which loops DOP853 integrates, from the linearisation of Eqs. (11) + (14) at ``c = 0``.
+def explicit_lanes(
+    params: np.ndarray, horizon: float, controller: str | Controller = "paper"
+) -> np.ndarray:
+    """Which loops DOP853 integrates, from the linearisation of Eq. (11) + the law at ``c = 0``.
 
     An explicit method's step is bounded by its stability region: about
     ``3.3 / |lambda|`` for DOP853, with ``lambda`` the fastest pole. A loop
@@ -644,6 +661,8 @@ def explicit_lanes(params: np.ndarray, horizon: float) -> np.ndarray:
         ``(N, 6)``: ``K1, K2, K3, f, h, s``.
     horizon : float
         The integration time.
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -661,7 +680,8 @@ def explicit_lanes(params: np.ndarray, horizon: float) -> np.ndarray:
 
     if params.shape[0] == 0:
         return np.zeros(0, dtype=np.bool_)
-    fastest = np.max(np.abs(batch_linear_quantities(params)["eigenvalues"]), axis=1)
+    q = batch_linear_quantities(params, controller)
+    fastest = np.max(np.abs(q["eigenvalues"]), axis=1)
     limit = float(get_default("batch.explicit_max_time_scales"))
     return np.ascontiguousarray(np.nan_to_num(fastest * horizon, nan=np.inf) <= limit)
 
@@ -719,8 +739,9 @@ def simulate_batch(
     threads: int | None = None,
     view: tuple[float, float, float, float, float] | None = None,
     method: str = "auto",
+    controller: str | Controller = "paper",
 ) -> BatchResult:
-    """Integrate N closed loops, Eqs. (11) + (14), with error control.
+    """Integrate N closed loops, Eq. (11) + a line law (by default Eq. 14), with error control.
 
     Parameters
     ----------
@@ -751,6 +772,10 @@ def simulate_batch(
     method : str
         ``"rodas4"``, ``"dop853"`` or ``"auto"``: each loop by DOP853 if it is
         not stiff (see :func:`explicit_lanes`), else by RODAS4.
+    controller : str or Controller
+        The law closing Eq. (11): a registered ``line`` law's name or its declaration,
+        whose parameters are among the gains ``K1, K2, K3`` (:func:`.linear_forms.line_law`;
+        another is refused). Each law's kernel is compiled once.
 
     Returns
     -------
@@ -775,6 +800,7 @@ def simulate_batch(
     n = params.shape[0]
     if params.ndim != 2 or params.shape[1] != 6 or c0.shape != (n, 2):
         raise ValueError(f"params must be (N, 6) and c0 (N, 2); got {params.shape} and {c0.shape}")
+    law = line_law(controller)
     if not horizon > 0:
         raise ValueError(f"horizon = {horizon!r}: must be > 0")
     store = t_out is not None
@@ -794,12 +820,12 @@ def simulate_batch(
         t_end = float(horizon)
     met = np.zeros((n, len(METRIC_COLUMNS)))
     if method == "auto":
-        explicit = explicit_lanes(params, t_end)
+        explicit = explicit_lanes(params, t_end, law)
     elif method in ("rodas4", "dop853"):
         explicit = np.full(n, method == "dop853")
     else:
         raise ValueError(f"method = {method!r}: must be 'auto', 'rodas4' or 'dop853'")
-    run = _kernel()
+    run = _kernel(law)
     old = numba.get_num_threads()
     numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
     cfg = IntegrationSettings(

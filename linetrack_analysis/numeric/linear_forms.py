@@ -13,39 +13,149 @@ import numpy as np
 import sympy as sp
 
 from ..defaults import get_default
-from ..symbolic import lyapunov
-from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, s
+from ..symbolic import controllers, kinematics, lyapunov
+from ..symbolic.controllers import Controller
+from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 
 __all__ = [
     "PARAMS",
     "batch_linear_quantities",
     "closed_forms",
+    "degree_zero",
     "fastest_rate",
     "jacobian_sympy",
+    "line_law",
     "time_scale_problem",
 ]
 
 #: The loop's parameters, in the order of every ``(N, 6)`` parameter array.
 PARAMS: tuple[sp.Symbol, ...] = (K1, K2, K3, f, h, s)
+#: The gains a line law's parameters may be: the sweep's grid axes, the first slots of PARAMS.
+GAINS: tuple[sp.Symbol, ...] = (K1, K2, K3)
+#: What a line law may read besides its parameters: the features and the scenario's f, h, s.
+LAW_SYMBOLS: frozenset[sp.Symbol] = frozenset((c1, c3, f, h, s))
+
+
+def line_law(controller: str | Controller = "paper") -> Controller:
+    """A registered ``line`` law (the paper's Eq. 14 by default), checked against the layout.
+
+    The parameter arrays of the batch simulator and of the sweep are ``(K1, K2, K3, f, h,
+    s)`` (:data:`PARAMS`), the gains being the grid's axes; a law whose parameters are other
+    than ``K1, K2, K3``, or that reads a symbol other than those and ``c1, c3, f, h, s``
+    (Eq. 11's), has no place in them and is refused.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The name of a registered ``line`` law, or a declaration of kind ``line``.
+
+    Returns
+    -------
+    Controller
+        The declaration.
+
+    Raises
+    ------
+    ValueError
+        Naming the controller and the parameter (or symbol) that does not fit.
+
+    Examples
+    --------
+    >>> line_law().name, [p.key for p in line_law().parameters]
+    ('paper', ['gains.K1', 'gains.K2', 'gains.K3'])
+    """
+    if isinstance(controller, Controller):
+        law = controller
+    else:
+        table = {c.name: c for c in controllers.registered("line")}
+        if controller not in table:
+            raise ValueError(
+                f"controller = {controller!r}: no line law of that name (registered: "
+                f"{', '.join(table) or 'none'})"
+            )
+        law = table[controller]
+    if law.kind != "line":
+        raise ValueError(f"controller {law.name!r}: a {law.kind} law, not a line law")
+    for par in law.parameters:
+        if par.symbol not in GAINS:
+            raise ValueError(
+                f"controller {law.name!r}: parameter {par.key!r} ({par.symbol}) is not a "
+                "gain of the sweep's grid (K1, K2, K3); the batch simulator's parameters are "
+                "K1, K2, K3, f, h, s"
+            )
+    extra = law.omega.free_symbols - LAW_SYMBOLS - set(law.parameter_symbols)
+    if extra:
+        raise ValueError(
+            f"controller {law.name!r}: omega reads {', '.join(sorted(map(str, extra)))}, "
+            "neither a declared parameter nor one of c1, c3, f, h, s"
+        )
+    return law
+
+
+def degree_zero(controller: str | Controller = "paper") -> bool:
+    """Whether a line law is homogeneous of degree 0 in ``(K1, K2, K3)``, as Eq. (14) is.
+
+    Scaling every gain by ``lambda > 0`` leaves such a law unchanged (sympy simplifies the
+    difference to 0; for Eq. (14), :func:`..symbolic.lyapunov.gain_homogeneity`), and a loop is
+    then fixed by the ratios ``K2/K1``, ``K3/K1``.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The law (:func:`line_law`).
+
+    Returns
+    -------
+    bool
+        True if the scaled law minus the law simplifies to 0.
+    """
+    return _degree_zero(line_law(controller))
 
 
 @cache
-def jacobian_sympy() -> sp.Matrix:
-    """sympy's Jacobian of Eqs. (11) + (14) at ``c = 0`` (the cross-check).
+def _degree_zero(law: Controller) -> bool:
+    lam = sp.Symbol("lambda", positive=True)
+    scaled = law.omega.subs({k: lam * k for k in GAINS}, simultaneous=True)
+    return sp.simplify(scaled - law.omega) == 0
+
+
+@cache
+def _closed_loop(law: Controller) -> sp.Matrix:
+    if law == lyapunov.PAPER:
+        return lyapunov.closed_loop()
+    return kinematics.image_dynamics().subs(omega, law.omega).applyfunc(sp.factor)
+
+
+def jacobian_sympy(controller: str | Controller = "paper") -> sp.Matrix:
+    """sympy's Jacobian of Eq. (11) closed by a line law (Eq. 14 by default) at ``c = 0``.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The law (:func:`line_law`).
 
     Returns
     -------
     sympy.Matrix
         2x2, in ``K1, K2, K3, f, h, s``.
     """
-    loop = lyapunov.closed_loop()
+    return _jacobian(line_law(controller))
+
+
+@cache
+def _jacobian(law: Controller) -> sp.Matrix:
+    loop = _closed_loop(law)
     J = loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
     return J.applyfunc(sp.simplify)
 
 
-@cache
-def closed_forms() -> dict[str, sp.Expr]:
-    r"""Closed forms of the linearisation of Eqs. (11) + (14), from trace and determinant.
+def closed_forms(controller: str | Controller = "paper") -> dict[str, sp.Expr]:
+    r"""Closed forms of the linearisation of Eq. (11) + a line law (Eq. 14), from trace and det.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The law (:func:`line_law`); the paper's by default.
 
     Returns
     -------
@@ -57,9 +167,14 @@ def closed_forms() -> dict[str, sp.Expr]:
         :math:`\zeta \ge 1`, and ``decay_underdamped`` :math:`= \zeta\omega_n`
         for :math:`\zeta < 1`; all in ``K1, K2, K3, f, h, s``.
     """
+    return _closed_forms(line_law(controller))
+
+
+@cache
+def _closed_forms(law: Controller) -> dict[str, sp.Expr]:
     pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3)}
     back = {v: k for k, v in pos.items()}
-    A = jacobian_sympy().xreplace(pos)
+    A = _jacobian(law).xreplace(pos)
     tr, det = sp.simplify(A.trace()), sp.factor(A.det())
     lam = sp.Symbol("lambda")
     roots = sp.solve(A.charpoly(lam).as_expr(), lam)
@@ -83,24 +198,28 @@ def closed_forms() -> dict[str, sp.Expr]:
 
 
 @cache
-def _numeric_closed_forms():
-    forms = closed_forms()
+def _numeric_closed_forms(law: Controller):
+    forms = _closed_forms(law)
     args = PARAMS
     return {
-        "A": sp.lambdify(args, tuple(jacobian_sympy()), "numpy"),
+        "A": sp.lambdify(args, tuple(_jacobian(law)), "numpy"),
         "eigenvalues": sp.lambdify(args, forms["eigenvalues"], "numpy"),
         "omega_n": sp.lambdify(args, forms["omega_n"], "numpy"),
         "zeta": sp.lambdify(args, forms["zeta"], "numpy"),
     }
 
 
-def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
-    """The closed forms of the linearised Eqs. (11) + (14) for many parameter sets.
+def batch_linear_quantities(
+    params: np.ndarray, controller: str | Controller = "paper"
+) -> dict[str, np.ndarray]:
+    """The closed forms of the linearised Eq. (11) + a line law (Eq. 14) for many parameter sets.
 
     Parameters
     ----------
     params : numpy.ndarray
         ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    controller : str or Controller
+        The law (:func:`line_law`); the paper's by default.
 
     Returns
     -------
@@ -109,7 +228,7 @@ def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
         ``omega_n``, ``zeta`` (NaN where ``omega_n = 0``), ``slowest_pole``
         (the largest real part).
     """
-    fns = _numeric_closed_forms()
+    fns = _numeric_closed_forms(line_law(controller))
     cols = [params[:, i].astype(complex) for i in range(6)]
     real_cols = [params[:, i] for i in range(6)]
     lam = np.stack(
@@ -133,13 +252,15 @@ def batch_linear_quantities(params: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def fastest_rate(params: np.ndarray) -> np.ndarray:
+def fastest_rate(params: np.ndarray, controller: str | Controller = "paper") -> np.ndarray:
     """The largest ``|pole|`` of the linearised Eqs. (11) + (14): the loop's fastest time scale [1/s].
 
     Parameters
     ----------
     params : numpy.ndarray
         ``(N, 6)``: ``K1, K2, K3, f, h, s``.
+    controller : str or Controller
+        The line law (:func:`line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -151,10 +272,13 @@ def fastest_rate(params: np.ndarray) -> np.ndarray:
     >>> round(float(fastest_rate(np.array([[0.1, 3.0, 10.0, 1.0, 1.0, 0.5]]))[0]), 3)
     29.142
     """
-    return np.abs(batch_linear_quantities(np.atleast_2d(params))["eigenvalues"]).max(axis=1)
+    q = batch_linear_quantities(np.atleast_2d(params), controller)
+    return np.abs(q["eigenvalues"]).max(axis=1)
 
 
-def time_scale_problem(params: np.ndarray, horizon: float) -> str | None:
+def time_scale_problem(
+    params: np.ndarray, horizon: float, controller: str | Controller = "paper"
+) -> str | None:
     """Why a run of the linearised Eqs. (11) + (14) is too long for an integrator, or None.
 
     Parameters
@@ -163,6 +287,8 @@ def time_scale_problem(params: np.ndarray, horizon: float) -> str | None:
         ``(N, 6)``: ``K1, K2, K3, f, h, s``.
     horizon : float
         The run's length [s].
+    controller : str or Controller
+        The line law (:func:`line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -170,7 +296,7 @@ def time_scale_problem(params: np.ndarray, horizon: float) -> str | None:
         A message when ``horizon * fastest_rate`` exceeds ``model.max_time_scales``
         for any row (the gains, ``f s / h`` and the horizon together are to blame).
     """
-    rates = fastest_rate(params)
+    rates = fastest_rate(params, controller)
     worst = int(np.argmax(rates))
     scales = float(rates[worst]) * horizon
     limit = get_default("model.max_time_scales")

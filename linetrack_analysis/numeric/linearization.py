@@ -41,6 +41,7 @@ import sympy as sp
 
 from ..defaults import get_default
 from ..symbolic import kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 from . import casadi_model
 from .linear_forms import (
@@ -377,7 +378,12 @@ def _numeric_transition():
     return distinct, double
 
 
-def free_response(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> np.ndarray:
+def free_response(
+    params: np.ndarray,
+    c0: np.ndarray,
+    t: np.ndarray,
+    controller: str | Controller = "paper",
+) -> np.ndarray:
     """The linearised free response :math:`c(t) = e^{At} c_0` in closed form (Eqs. 11 + 14 at 0).
 
     Parameters
@@ -388,13 +394,15 @@ def free_response(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> np.ndarr
         ``(N, 2)`` initial ``(c1, c3)``.
     t : numpy.ndarray
         ``(T,)`` times.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
     numpy.ndarray
         ``(N, 2, T)``.
     """
-    q = batch_linear_quantities(params)
+    q = batch_linear_quantities(params, controller)
     lam = q["eigenvalues"]
     A = q["A"]
     distinct, double = _numeric_transition()

@@ -35,7 +35,9 @@ import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..symbolic.controllers import Controller
 from . import batch
+from .linear_forms import line_law
 from .rodas import JIT_OPTIONS
 
 __all__ = ["DOP853_SAFETY", "Reference", "dop853_trajectories", "tight_reference"]
@@ -50,7 +52,7 @@ _STATUS = {_OK: "ok", _TOO_MANY: "too_many_steps", _NON_FINITE: "non_finite"}
 
 
 @cache
-def _dop853_kernel():
+def _dop853_kernel(law: Controller):
     from scipy.integrate._ivp import dop853_coefficients as coef
 
     stages = int(coef.N_STAGES)
@@ -58,7 +60,7 @@ def _dop853_kernel():
     tb = np.ascontiguousarray(coef.B)
     te3 = np.ascontiguousarray(coef.E3)
     te5 = np.ascontiguousarray(coef.E5)
-    rhs, _ = batch.closed_loop_functions()
+    rhs, _ = batch.closed_loop_functions(law)
 
     @numba.njit(**JIT_OPTIONS)
     def lane(p, c0, t_out, rtol, atol, max_steps, traj):
@@ -150,6 +152,7 @@ def dop853_trajectories(
     *,
     rtol: float | None = None,
     atol: float | None = None,
+    controller: str | Controller = "paper",
 ) -> tuple[np.ndarray, list[str], np.ndarray]:
     """DOP853 trajectories of the image loop, Eqs. (11) + (14), at the output times.
 
@@ -163,6 +166,8 @@ def dop853_trajectories(
         Output times, starting at 0; every one is landed on exactly.
     rtol, atol : float, optional
         Defaults ``reference.dop853_rtol``, ``reference.atol``.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -182,7 +187,7 @@ def dop853_trajectories(
     traj = np.full((params.shape[0], t.size, 2), np.nan)
     status = np.zeros(params.shape[0], dtype=np.int64)
     steps = np.zeros(params.shape[0], dtype=np.int64)
-    _dop853_kernel()(
+    _dop853_kernel(line_law(controller))(
         params,
         c0,
         t,
@@ -244,7 +249,9 @@ class Reference:
         return np.max(np.abs(trajectories - self.trajectories), axis=(1, 2))
 
 
-def tight_reference(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> Reference:
+def tight_reference(
+    params: np.ndarray, c0: np.ndarray, t: np.ndarray, controller: str | Controller = "paper"
+) -> Reference:
     """The reference trajectories of Eqs. (11) + (14): DOP853 at 1e-14, checked against RODAS4 at 1e-13.
 
     Parameters
@@ -255,6 +262,8 @@ def tight_reference(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> Refere
         ``(N, 2)``: initial ``(c1, c3)``.
     t : numpy.ndarray
         Output times, starting at 0.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -270,7 +279,7 @@ def tight_reference(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> Refere
     (True, True)
     """
     params, c0, t = _check(params, c0, t)
-    dop, dop_status, _ = dop853_trajectories(params, c0, t)
+    dop, dop_status, _ = dop853_trajectories(params, c0, t, controller=controller)
     r_rtol, atol = get_default("reference.rodas_rtol"), get_default("reference.atol")
     rodas = batch.simulate_batch(
         params,
@@ -281,6 +290,7 @@ def tight_reference(params: np.ndarray, c0: np.ndarray, t: np.ndarray) -> Refere
         atol=atol,
         max_steps=int(get_default("reference.max_steps")),
         method="rodas4",  # RODAS4 on every loop: the method unrelated to DOP853
+        controller=controller,
     )
     agreement = np.max(np.abs(dop - rodas.trajectories), axis=(1, 2))
     agreement = np.where(np.isfinite(agreement), agreement, np.inf)

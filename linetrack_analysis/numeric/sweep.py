@@ -46,7 +46,9 @@ import numpy as np
 from ..defaults import get_default
 from ..limits import check_range
 from ..records import Record
+from ..symbolic.controllers import Controller
 from . import batch, chunks, closed_loop, linearization, metrics, reference
+from .linear_forms import degree_zero, line_law
 from .outcome import Outcome
 from .scenario import Scenario
 from .status import BATCH_CODES, Status
@@ -618,6 +620,8 @@ class SweepResult:
         The grid.
     scenario : Scenario
         The scenario (f, h, horizon, initial pose).
+    controller : str or Controller
+        The line law swept (the paper's Eq. 14 by default).
     """
 
     rows: dict[str, np.ndarray]
@@ -628,6 +632,7 @@ class SweepResult:
     timing: SweepTiming
     grid: Grid
     scenario: Scenario
+    controller: str | Controller = "paper"
 
     def summary(self) -> SweepSummary:
         """What the sweep of Eqs. (11) + (14) over the gains found.
@@ -681,7 +686,9 @@ def _c0_list(grid: Grid, scenario: Scenario) -> list[tuple[float, float]]:
     ]
 
 
-def distinct_loops(params: np.ndarray, ic: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def distinct_loops(
+    params: np.ndarray, ic: np.ndarray, *, ratios: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """The distinct closed loops among rows of gains, speeds and initial poses (Eq. 14, degree 0).
 
     Parameters
@@ -690,13 +697,17 @@ def distinct_loops(params: np.ndarray, ic: np.ndarray) -> tuple[np.ndarray, np.n
         ``(N, 6)`` rows ``(K1, K2, K3, f, h, s)``.
     ic : numpy.ndarray
         ``(N,)`` the initial pose of each row.
+    ratios : bool
+        The law is homogeneous of degree 0 in the gains (Eq. 14 is; :func:`.linear_forms.degree_zero`), so
+        loops with the same ratios are one. If false, loops with the same gains are.
 
     Returns
     -------
     tuple of numpy.ndarray
         ``(first, inverse)``: the index of one row of each distinct loop, and
         for every row the number of its loop. Loops are the same when
-        ``K2/K1``, ``K3/K1``, ``f``, ``h``, ``s`` agree to 12 significant digits.
+        ``K2/K1``, ``K3/K1`` (with ``ratios``; else ``K1``, ``K2``, ``K3``), ``f``, ``h``,
+        ``s`` agree to 12 significant digits.
 
     Examples
     --------
@@ -704,9 +715,10 @@ def distinct_loops(params: np.ndarray, ic: np.ndarray) -> tuple[np.ndarray, np.n
     >>> distinct_loops(p, np.zeros(3, dtype=int))
     (array([0, 2]), array([0, 0, 1]))
     """
-    key = np.column_stack(
-        [params[:, 1] / params[:, 0], params[:, 2] / params[:, 0], params[:, 3:6], ic]
+    gains = (
+        [params[:, 1] / params[:, 0], params[:, 2] / params[:, 0]] if ratios else [params[:, :3]]
     )
+    key = np.column_stack([*gains, params[:, 3:6], ic])
     digits = np.floor(np.log10(np.where(key == 0, 1.0, np.abs(key))))
     rounded = np.round(key / 10.0**digits, 11) * 10.0**digits
     _, first, inverse = np.unique(rounded, axis=0, return_index=True, return_inverse=True)
@@ -717,10 +729,14 @@ def distinct_loops(params: np.ndarray, ic: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def _linear_metrics(
-    params: np.ndarray, c0: np.ndarray, t: np.ndarray, fraction: float
+    params: np.ndarray,
+    c0: np.ndarray,
+    t: np.ndarray,
+    fraction: float,
+    law: str | Controller = "paper",
 ) -> dict[str, np.ndarray]:
-    q = linearization.batch_linear_quantities(params)
-    resp = linearization.free_response(params, c0, t)
+    q = linearization.batch_linear_quantities(params, law)
+    resp = linearization.free_response(params, c0, t, law)
     zeta = q["zeta"]
     return {
         "zeta": zeta,
@@ -793,7 +809,11 @@ def _corners(grid: Grid) -> np.ndarray:
 
 
 def _validate(
-    grid: Grid, scenario: Scenario, points: np.ndarray, c0s: list[tuple[float, float]]
+    grid: Grid,
+    scenario: Scenario,
+    points: np.ndarray,
+    c0s: list[tuple[float, float]],
+    law: Controller,
 ) -> Validation:
     rng = np.random.default_rng(get_default("sweep.validation_seed"))
     n = min(grid.validate, len(points))
@@ -812,9 +832,9 @@ def _validate(
     c0 = np.tile(np.array(c0s[0]), (len(sample), 1))
     t = np.linspace(0.0, scenario.horizon, get_default("sweep.validation_samples"))
     fast = batch.simulate_batch(
-        params, c0, scenario.horizon, t_out=t, rtol=grid.rtol, atol=grid.atol
+        params, c0, scenario.horizon, t_out=t, rtol=grid.rtol, atol=grid.atol, controller=law
     )
-    ref = reference.tight_reference(params, c0, t)
+    ref = reference.tight_reference(params, c0, t, controller=law)
     err = ref.errors(fast.trajectories)
     worst = int(np.nanargmax(err))
     return Validation(
@@ -867,8 +887,9 @@ def chunk_metrics(
     rtol: float,
     atol: float,
     t_lin: np.ndarray,
+    controller: str | Controller = "paper",
 ) -> dict[str, np.ndarray]:
-    """The linear and nonlinear metrics of one chunk of closed loops, Eqs. (11) + (14).
+    """The linear and nonlinear metrics of one chunk of closed loops, Eq. (11) + a law (Eq. 14).
 
     The unit of work of :func:`run_sweep`, wherever it runs (this process or a Dask
     worker, :mod:`.chunks`): the loops are integrated independently, so the result does
@@ -886,6 +907,9 @@ def chunk_metrics(
         The batch simulator's tolerances.
     t_lin : numpy.ndarray
         Sample times of the linear free response.
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`; the paper's Eq. 14 by default). A
+        declaration travels to a Dask worker, where a test's law is not registered.
 
     Returns
     -------
@@ -893,7 +917,7 @@ def chunk_metrics(
         One array per metric, and ``_linear_seconds``, ``_nonlinear_seconds``.
     """
     t0 = time.perf_counter()
-    lin = _linear_metrics(params, c0, t_lin, scenario.settle_fraction)
+    lin = _linear_metrics(params, c0, t_lin, scenario.settle_fraction, controller)
     t_lin_s = time.perf_counter() - t0
     threads = chunks.local_threads()
     t0 = time.perf_counter()
@@ -906,6 +930,7 @@ def chunk_metrics(
         settle_fraction=scenario.settle_fraction,
         view=_view(scenario),
         threads=threads,
+        controller=controller,
     )
     t_nl_s = time.perf_counter() - t0
     nl = _nonlinear_metrics(res, c0, scenario)
@@ -926,8 +951,9 @@ def run_sweep(
     chunk_folder: Path | None = None,
     resume: bool = False,
     notice: Callable[[str], None] | None = None,
+    controller: str | Controller = "paper",
 ) -> SweepResult:
-    """Sweep the gains and speed of the closed loop, Eqs. (11) + (14), linear and nonlinear.
+    """Sweep the gains and speed of the closed loop, Eq. (11) + a law (Eq. 14), linear and nonlinear.
 
     Parameters
     ----------
@@ -948,6 +974,11 @@ def run_sweep(
         and do only the rest (a damaged or foreign chunk is computed again).
     notice : callable, optional
         Called with a one-line message for each saved chunk that is computed again.
+    controller : str or Controller
+        The law closing Eq. (11): a registered ``line`` law (the paper's Eq. 14 by
+        default) whose parameters are among the grid's gains ``K1, K2, K3``
+        (:func:`.linear_forms.line_law`). The nonlinear metrics integrate it, the linear ones
+        come from its own Jacobian at ``c = 0``, derived in sympy.
 
     Returns
     -------
@@ -963,17 +994,51 @@ def run_sweep(
     >>> best.K2, round(best.settling_time, 2)
     (3.0, 7.31)
     """
-    check_grid(grid, scenario)
+    law = line_law(controller)
+    if law == line_law("paper"):  # Eq. (14): its stiffest corner is known
+        check_grid(grid, scenario)
+    else:
+        _check_law_grid(grid, scenario, law)
     # the scheduler is reached before anything is compiled: a bad one is refused at once
     with chunks.cluster(scheduler) as client:
-        return _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice)
+        return _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice, law)
 
 
-def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -> SweepResult:
+def _check_law_grid(grid: Grid, scenario: Scenario, law: Controller) -> None:
+    """:func:`check_grid` for a law of its own: its fastest pole at every corner of the grid.
+
+    The corner of Eq. (14)'s fastest pole is known (see :func:`check_grid`); another law's
+    need not be, so all 16 corners of ``(K1, K2, K3, s)`` are tried.
+    """
+    ax = grid.axes
+    corners = np.array(
+        [
+            [k1, k2, k3, scenario.f, scenario.h, sv]
+            for k1, k2, k3, sv in itertools.product(
+                *((ax[a][0], ax[a][-1]) for a in ("K1", "K2", "K3", "s"))
+            )
+        ]
+    )
+    why = linearization.time_scale_problem(corners, scenario.horizon, law)
+    if why:
+        raise GridError(
+            f"[K1], [K2], [K3], [s] with the scenario's f, h and horizon, controller "
+            f"{law.name!r}: {why}"
+        )
+
+
+def _law_key(law: Controller) -> tuple[str, ...]:
+    """What identifies a law in a chunk's key: its name, its expression and its parameters."""
+    import sympy as sp
+
+    return (law.kind, law.name, sp.srepr(law.omega), *(p.key for p in law.parameters))
+
+
+def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice, law) -> SweepResult:
     t_start = time.perf_counter()
     t0 = time.perf_counter()
     batch.simulate_batch(
-        np.array([[1.0, 1, 1, 1, 1, 1]]), np.array([[0.1, 0.1]]), 1.0
+        np.array([[1.0, 1, 1, 1, 1, 1]]), np.array([[0.1, 0.1]]), 1.0, controller=law
     )  # compile once
     t_compile = time.perf_counter() - t0
     points = np.array(list(itertools.product(*(grid.axes[a] for a in AXES))))
@@ -987,12 +1052,13 @@ def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -
         [pts[:, 0], pts[:, 1], pts[:, 2], np.full(n, scenario.f), np.full(n, scenario.h), pts[:, 3]]
     )
     t_lin = np.linspace(0.0, scenario.horizon, get_default("sweep.linear_samples"))
-    first, loop = distinct_loops(params, ic)
+    first, loop = distinct_loops(params, ic, ratios=degree_zero(law))
     u_params, u_c0 = params[first], c0[first]
     n_u = first.size
     bounds = [(lo, min(n_u, lo + grid.chunk)) for lo in range(0, n_u, grid.chunk)]
     arguments = [
-        (u_params[lo:hi], u_c0[lo:hi], scenario, grid.rtol, grid.atol, t_lin) for lo, hi in bounds
+        (u_params[lo:hi], u_c0[lo:hi], scenario, grid.rtol, grid.atol, t_lin, law)
+        for lo, hi in bounds
     ]
     store = None
     if chunk_folder is not None:
@@ -1000,7 +1066,9 @@ def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -
 
         code = chunks.source_digest()  # the code and the defaults table, not just the version
         table = sorted(defaults.items())
-        key = chunks.task_key((code, table, grid, scenario, bounds, u_params, u_c0, t_lin))
+        key = chunks.task_key(
+            (code, table, grid, scenario, bounds, u_params, u_c0, t_lin, _law_key(law))
+        )
         store = chunks.ChunkStore(chunk_folder, key)
 
     def finished(i: int) -> None:
@@ -1032,7 +1100,7 @@ def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -
     nl_y = np.nan_to_num(rows["overshoot_y"], nan=0.0) > tol
     rows["disagree"] = lin_y != nl_y
     t0 = time.perf_counter()
-    validation = _validate(grid, scenario, points, c0s)
+    validation = _validate(grid, scenario, points, c0s, law)
     t_val = time.perf_counter() - t0
     poses = _poses(grid, scenario)
     best = _best(rows, grid, n_ic, poses)
@@ -1040,7 +1108,7 @@ def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -
     best_same_speed = (
         _best({k: v[same] for k, v in rows.items()}, grid, n_ic, poses) if same.any() else None
     )
-    paper = _paper_point(scenario, grid, c0s)
+    paper = _paper_point(scenario, grid, c0s, law)
     timing = SweepTiming(
         compile_seconds=t_compile,
         linear_seconds=t_lin_s,
@@ -1058,6 +1126,7 @@ def _run_sweep(grid, scenario, progress, client, chunk_folder, resume, notice) -
         timing=timing,
         grid=grid,
         scenario=scenario,
+        controller=law,
     )
 
 
@@ -1124,8 +1193,10 @@ def _best(
     return _point_record(rows, mask, poses)
 
 
-def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]]) -> GainPoint:
-    """The sweep's figures at the scenario's own gains and speed."""
+def _paper_point(
+    scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]], law: Controller
+) -> GainPoint:
+    """The sweep's figures at the scenario's own gains and speed (with the sweep's law)."""
     c0 = np.array(c0s)
     params = np.tile(
         [scenario.K1, scenario.K2, scenario.K3, scenario.f, scenario.h, scenario.s], (len(c0), 1)
@@ -1139,9 +1210,10 @@ def _paper_point(scenario: Scenario, grid: Grid, c0s: list[tuple[float, float]])
         atol=grid.atol,
         settle_fraction=scenario.settle_fraction,
         view=_view(scenario),
+        controller=law,
     )
     rows = {
-        **_linear_metrics(params, c0, t_lin, scenario.settle_fraction),
+        **_linear_metrics(params, c0, t_lin, scenario.settle_fraction, law),
         **_nonlinear_metrics(res, c0, scenario),
         "K1": params[:, 0],
         "K2": params[:, 1],
@@ -1183,7 +1255,7 @@ def check_linear_against_control(result: SweepResult, sample: int = 20, seed: in
     c0s = _c0_list(result.grid, sc)
     for i in idx:
         params = np.array([[r["K1"][i], r["K2"][i], r["K3"][i], sc.f, sc.h, r["s"][i]]])
-        q = linearization.batch_linear_quantities(params)
+        q = linearization.batch_linear_quantities(params, result.controller)
         sys = ct.ss(q["A"][0], np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)))
         poles = np.sort_complex(np.asarray(ct.poles(sys), dtype=complex))
         mine = np.sort_complex(q["eigenvalues"][0])
@@ -1197,7 +1269,7 @@ def check_linear_against_control(result: SweepResult, sample: int = 20, seed: in
             )
         c0 = np.array([c0s[int(r["ic"][i])]])
         resp = ct.initial_response(sys, T=t, X0=c0[0])
-        mine_resp = linearization.free_response(params, c0, t)[0]
+        mine_resp = linearization.free_response(params, c0, t, result.controller)[0]
         worst = max(
             worst, float(np.max(np.abs(resp.outputs - mine_resp)) / np.max(np.abs(mine_resp)))
         )

@@ -33,11 +33,13 @@ from functools import cache
 
 import sympy as sp
 
+from .controllers import Controller, Parameter, register
 from .kinematics import image_dynamics
 from .symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 
 __all__ = [
     "ASSUMPTIONS",
+    "PAPER",
     "Assumption",
     "closed_loop",
     "closed_loop_lyapunov_derivative",
@@ -303,3 +305,29 @@ def lateral_bound(V0: sp.Expr) -> sp.Expr:
         :math:`|y| = |c_3| \cos\theta\, h / f \le |c_3|\, h / f` (Eq. 4).
     """
     return h / f * sp.sqrt(2 * V0 / K3)
+
+
+def _declare() -> Controller:
+    """The paper's law, Eq. (14), declared once: the registry's built-in ``line`` law."""
+
+    def par(symbol, key, unit, doc):
+        return Parameter(symbol=symbol, key=key, unit=unit, doc=doc)
+
+    return Controller(
+        name="paper",
+        kind="line",
+        summary="the paper's Lyapunov law: dV/dt = -K2 c1^2 along Eq. (11)",
+        citation="the paper, Eq. (14)",
+        omega=control_law(),
+        parameters=(
+            par(K1, "gains.K1", "", "weight of the heading term of V (Eq. 12)"),
+            par(K2, "gains.K2", "1/s", "the decay asked of V: dV/dt = -K2 c1^2 (Eq. 15)"),
+            par(K3, "gains.K3", "", "weight of the offset term of V (Eq. 12)"),
+        ),
+        lyapunov=lyapunov_function(),
+        equations="Eqs. (11)-(15)",
+    )
+
+
+#: The paper's law, Eq. (14), as the registry holds it (``controllers.registered("line")[0]``).
+PAPER: Controller = register(_declare())
