@@ -21,7 +21,9 @@ outputs; its extremes, zero crossings and settling instant are found on its
 
 The right-hand side, its Jacobian, the input :math:`\omega` (Eq. 14) and the
 offset :math:`y` (Eq. 4 with Eq. 3) are sympy's derivations turned into
-compiled functions by ``lambdify`` + ``numba.njit``: nothing is typed twice.
+compiled functions by ``lambdify`` + ``numba.njit``: nothing is typed twice. The law is a
+registered ``line`` law (:mod:`..symbolic.controllers`; the paper's Eq. 14, declared in
+:mod:`..symbolic.lyapunov`, by default), and each law's kernel is compiled once.
 
 Two modes (each does only its own work):
 
