@@ -198,3 +198,46 @@ def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "[2, 2] []"
+
+
+def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
+    """Grids (the packaged one, a mistyped key) and robustness configs (valid and not) are read
+    and validated by :mod:`.numeric.grid` and :mod:`.robustness.config` without casadi,
+    python-control, scipy, matplotlib or numba."""
+    bad_grid = tmp_path / "bad_grid.toml"
+    bad_grid.write_text("[K1]\nvalues = [0.1]\n[limits]\nomega_maxx = 1.0\n")
+    bad_config = tmp_path / "bad_config.toml"
+    bad_config.write_text("frame_rat = 30.0\n")
+    code = textwrap.dedent(
+        f"""
+        import importlib.abc, sys
+        BLOCKED = {{"casadi", "control", "scipy", "matplotlib", "numba"}}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError(f"blocked: {{name}}")
+                return None
+        sys.meta_path.insert(0, Block())
+        from linetrack_analysis.inputs import load_toml
+        from linetrack_analysis.numeric.grid import GridError, default_grid, load_grid
+        from linetrack_analysis.robustness.config import RobustnessError, config_from_dict
+        default_grid()
+        refused = 0
+        try:
+            load_grid({str(bad_grid)!r})
+        except GridError:
+            refused += 1
+        config_from_dict({{"frame_rate": 60, "kappa": [0.1, 10, 5]}})
+        try:
+            config_from_dict(load_toml({str(bad_config)!r}, "--config"))
+        except RobustnessError:
+            refused += 1
+        loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
+        print(refused, sorted(loaded))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "2 []"

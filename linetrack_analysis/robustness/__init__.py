@@ -18,6 +18,36 @@ in line coordinates, so a rotated line gives the same figures.
 """
 
 from .config import RobustnessConfig, RobustnessError, config_from_dict
-from .report import RobustnessReport, run_all
+
+_REPORT = ("RobustnessReport", "run_all")
+
+
+def __getattr__(name: str):
+    """``run_all`` and ``RobustnessReport``, imported when first asked for (no equation).
+
+    Reading and validating a config needs none of the studies' libraries (scipy, CasADi,
+    python-control), so :mod:`.report` is imported only when its names are used.
+
+    Parameters
+    ----------
+    name : str
+        The attribute asked for.
+
+    Returns
+    -------
+    object
+        :func:`.report.run_all` or :class:`.report.RobustnessReport`.
+
+    Raises
+    ------
+    AttributeError
+        For any other name.
+    """
+    if name in _REPORT:
+        from . import report
+
+        return getattr(report, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["RobustnessConfig", "RobustnessError", "RobustnessReport", "config_from_dict", "run_all"]
