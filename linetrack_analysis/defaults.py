@@ -28,13 +28,14 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from .keys import default_entries
+
 __all__ = ["DEFAULTS", "defaults", "get_default", "reset_defaults"]
 
 #: The shipped values (read-only by convention; :data:`defaults` is the live copy).
 DEFAULTS: dict[str, Any] = {
     # -- the batch simulator (numeric.batch): RODAS4 with error control
-    "batch.rtol": 1e-8,
-    "batch.atol": 5e-10,
+    #    (batch.rtol and batch.atol: the grid's integration.rtol and .atol, declared in keys.py)
     "batch.max_steps": 200_000,
     # -- DOP853 for the loops whose fastest pole times the horizon is at most this (else RODAS4),
     #    at the batch tolerances times this factor (its global error, at equal local tolerance,
@@ -73,15 +74,11 @@ DEFAULTS: dict[str, Any] = {
     "margins.rtol": 1e-3,
     # -- the linearisation: relative band around zeta = 1 called critical damping
     "linearization.critical_tol": 1e-9,
-    # -- gain sweeps (numeric.sweep): the grid file's [limits] and [integration]
-    # (its integration.rtol and .atol default to batch.rtol and batch.atol)
-    "sweep.omega_max": 3.0,
-    "sweep.overshoot_tol": 1e-3,
-    "sweep.max_memory_mb": 2048.0,
+    # -- gain sweeps (numeric.sweep): the defaults of the grid file's [limits] and
+    #    [integration] (sweep.omega_max, ..., and batch.rtol and batch.atol, which its
+    #    integration.rtol and .atol default to) are declared with those keys (keys.py; below)
     # the most a grid file may raise limits.max_memory_mb to; None: half the machine's memory
     "sweep.memory_ceiling_mb": None,
-    "sweep.validate": 40,
-    "sweep.chunk": 20_000,
     "sweep.linear_samples": 2001,
     "sweep.validation_samples": 401,
     "sweep.validation_seed": 20261214,
@@ -114,20 +111,7 @@ DEFAULTS: dict[str, Any] = {
     # -- robustness studies: CVODES tolerances of their continuous loops
     "robustness.rtol": 1e-9,
     "robustness.atol": 1e-11,
-    # -- robustness settings (the keys of a robustness config file)
-    "robustness.kappa": (0.01, 100.0, 17),
-    "robustness.yaw_deg": (-10.0, 10.0, 11),
-    "robustness.tilt_deg": (-10.0, 10.0, 11),
-    "robustness.offset_m": (-0.5, 0.5, 11),
-    "robustness.resolution": (640, 480),
-    "robustness.pixel_size": 0.006,
-    "robustness.noise_px": 0.5,
-    "robustness.frame_rate": 30.0,
-    "robustness.delay_frames": 1,
-    "robustness.omega_max": (0.05, 2.0, 12),
-    "robustness.seed": 20261214,
-    "robustness.monte_carlo_draws": 4000,
-    "robustness.delay_K2": (0.3, 1.0, 10.0, 30.0),
+    # -- robustness settings: the keys of a robustness config file are declared in keys.py
     "robustness.max_delay_frames": 400,
     "robustness.frame_rate_bracket": (0.01, 1e4),
     "robustness.frame_rate_factor": 1.2,
@@ -147,6 +131,9 @@ DEFAULTS: dict[str, Any] = {
     "robustness.frame_rate_bisections": 60,
     "robustness.min_line_pixels": 10,
     "robustness.ransac_residual_px": 2.0,
+    # -- the defaults of the grid's [limits] and [integration] and of the robustness config's
+    #    keys, declared once with their keys (unit, range, doc)
+    **default_entries(),
 }
 
 #: The live table: change a value here to change every later default lookup.

@@ -16,10 +16,28 @@ PACKAGE = Path(__file__).resolve().parent.parent / "linetrack_analysis"
 ALLOWED = {
     "symbolic": set(),
     "paper": {"symbolic"},
-    "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
-    "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
-    "direction": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
-    "endpoint": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
+    "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits", "keys"},
+    "robustness": {
+        "symbolic",
+        "numeric",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+        "keys",
+    },
+    "direction": {
+        "symbolic",
+        "numeric",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+        "keys",
+    },
+    "endpoint": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits", "keys"},
     "robot": {
         "symbolic",
         "numeric",
@@ -29,6 +47,7 @@ ALLOWED = {
         "files",
         "inputs",
         "limits",
+        "keys",
     },
     # the bridges to Corke's toolboxes: any controller of the toolkit as an RTB driver
     "toolboxes": {
@@ -43,6 +62,7 @@ ALLOWED = {
         "files",
         "inputs",
         "limits",
+        "keys",
     },
     "publish": {
         "symbolic",
@@ -55,9 +75,10 @@ ALLOWED = {
         "records",
         "files",
         "inputs",
+        "keys",
     },
 }
-TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits"}  # standard library only
+TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits", "keys"}  # standard library only
 
 
 def _package_imports(source: str, tier: str | None) -> set[str]:
@@ -89,6 +110,8 @@ def test_each_tier_imports_only_from_the_tiers_before_it(tier):
 
 
 def test_the_shared_top_level_modules_use_the_standard_library_only():
+    """Each imports the standard library and the other top-level modules only (``keys`` reads
+    the controller registry by name, lazily, when a table of gains is first asked for)."""
     for name in TOP_LEVEL:
         tree = ast.parse((PACKAGE / f"{name}.py").read_text(encoding="utf-8"))
         for node in ast.walk(tree):
@@ -96,9 +119,14 @@ def test_the_shared_top_level_modules_use_the_standard_library_only():
                 mods = (
                     [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
                 )
+                sibling = isinstance(node, ast.ImportFrom) and node.level == 1
                 for mod in mods:
                     root = (mod or "").split(".")[0]
-                    assert root in sys.stdlib_module_names or root == "__future__", (name, mod)
+                    assert (
+                        root in sys.stdlib_module_names
+                        or root == "__future__"
+                        or (sibling and root in TOP_LEVEL)
+                    ), (name, mod)
 
 
 def test_the_layer_check_would_catch_an_upward_import():

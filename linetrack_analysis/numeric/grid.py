@@ -22,7 +22,9 @@ from typing import Any
 import numpy as np
 
 from ..defaults import get_default
-from ..limits import check_range
+from ..keys import InvalidValue
+from ..keys import check as check_key
+from ..keys import tables as key_tables
 
 __all__ = [
     "AXES",
@@ -39,14 +41,10 @@ class GridError(ValueError):
     """An invalid grid file; the message names the key and the value."""
 
 
+_GRID_KEYS = key_tables("grid")
+#: ``table -> key -> kind`` (a view of the declarations of :mod:`..keys`).
 GRID_SCHEMA: dict[str, dict[str, str]] = {
-    "K1": {"min": "num", "max": "num", "count": "int", "spacing": "str", "values": "list"},
-    "K2": {"min": "num", "max": "num", "count": "int", "spacing": "str", "values": "list"},
-    "K3": {"min": "num", "max": "num", "count": "int", "spacing": "str", "values": "list"},
-    "s": {"min": "num", "max": "num", "count": "int", "spacing": "str", "values": "list"},
-    "initial": {"poses": "list"},
-    "limits": {"omega_max": "num", "overshoot_tol": "num", "max_memory_mb": "num"},
-    "integration": {"rtol": "num", "atol": "num", "validate": "int", "chunk": "int"},
+    t: {n: k.kind for n, k in declared.items()} for t, declared in _GRID_KEYS.items()
 }
 AXES = ("K1", "K2", "K3", "s")
 
@@ -94,26 +92,12 @@ class Grid:
         return math.prod(len(v) for v in self.axes.values())
 
 
-def _number(key: str, value: Any, kind: str) -> Any:
-    if kind == "str":
-        if not isinstance(value, str):
-            raise GridError(f"{key} = {value!r}: must be a string")
-        return value
-    if kind == "list":
-        if not isinstance(value, list):
-            raise GridError(f"{key} = {value!r}: must be a list")
-        return value
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or (kind == "int" and not isinstance(value, int))
-    ):
-        raise GridError(
-            f"{key} = {value!r}: must be {'an integer' if kind == 'int' else 'a number'}"
-        )
-    if not math.isfinite(float(value)):
-        raise GridError(f"{key} = {value!r}: must be finite")
-    return value
+def _check(table: str, key: str, value: Any) -> Any:
+    """The value of ``table.key`` as declared (:func:`..check_key`: its kind, then its range)."""
+    try:
+        return check_key(_GRID_KEYS[table][key], value)
+    except InvalidValue as exc:
+        raise GridError(str(exc)) from None
 
 
 def _axis_count(name: str, spec: dict[str, Any]) -> int:
@@ -147,39 +131,24 @@ def _memory_mb(n_loops: int, chunk: int) -> float:
 
 
 def _axis(name: str, spec: dict[str, Any]) -> np.ndarray:
+    """The values of one axis; ``spec``'s values are already checked (:func:`_check`)."""
     if "values" in spec:
         extra = set(spec) - {"values"}
         if extra:
             raise GridError(
                 f"{name}.values: give either values or min/max/count, not also {sorted(extra)}"
             )
-        vals = [_number(f"{name}.values[{i}]", v, "num") for i, v in enumerate(spec["values"])]
-        if not vals:
-            raise GridError(f"{name}.values = []: the axis is empty")
-        arr = np.array(sorted(set(float(v) for v in vals)))
-    else:
-        for key in ("min", "max", "count"):
-            if key not in spec:
-                raise GridError(f"{name}.{key}: missing (give min, max, count, or values)")
-        lo, hi, n = float(spec["min"]), float(spec["max"]), spec["count"]
-        spacing = spec.get("spacing", "log")
-        if n < 1:
-            raise GridError(f"{name}.count = {n!r}: the axis is empty")
-        if spacing not in ("log", "linear"):
-            raise GridError(f"{name}.spacing = {spacing!r}: must be 'log' or 'linear'")
-        if hi < lo:
-            raise GridError(f"{name}.max = {hi!r}: must be >= {name}.min = {lo!r}")
-        if lo <= 0:
-            raise GridError(f"{name}.min = {lo!r}: must be > 0")
-        arr = np.geomspace(lo, hi, n) if spacing == "log" else np.linspace(lo, hi, n)
-    bad = arr[arr <= 0]
-    if bad.size:
-        raise GridError(f"{name}: value {bad[0]!r} must be > 0")
-    for value in (arr[0], arr[-1]):
-        why = check_range(f"axis.{name}", float(value))
-        if why:
-            raise GridError(why)
-    return arr
+        return np.array(sorted(set(spec["values"])))
+    for key in ("min", "max", "count"):
+        if key not in spec:
+            raise GridError(f"{name}.{key}: missing (give min, max, count, or values)")
+    lo, hi, n = spec["min"], spec["max"], spec["count"]
+    spacing = spec.get("spacing", _GRID_KEYS[name]["spacing"].default)
+    if n < 1:
+        raise GridError(f"{name}.count = {n!r}: the axis is empty")
+    if hi < lo:
+        raise GridError(f"{name}.max = {hi!r}: must be >= {name}.min = {lo!r}")
+    return np.geomspace(lo, hi, n) if spacing == "log" else np.linspace(lo, hi, n)
 
 
 def grid_from_dict(data: dict[str, Any]) -> Grid:
@@ -201,6 +170,7 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
     GridError
         Naming the offending key and value.
     """
+    checked: dict[str, dict[str, Any]] = {}
     for table, value in data.items():
         if table not in GRID_SCHEMA:
             raise GridError(f"{table} = {value!r}: unknown table (known: {', '.join(GRID_SCHEMA)})")
@@ -211,49 +181,24 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
                 raise GridError(
                     f"{table}.{key} = {v!r}: unknown key (known: {', '.join(GRID_SCHEMA[table])})"
                 )
-            _number(f"{table}.{key}", v, GRID_SCHEMA[table][key])
+            checked.setdefault(table, {})[key] = _check(table, key, v)
     for name in AXES:
         if name not in data:
             raise GridError(f"[{name}]: missing table")
-    poses = []
-    for i, pose in enumerate(data.get("initial", {}).get("poses", [])):
-        if not (isinstance(pose, list) and len(pose) == 2):
-            raise GridError(f"initial.poses[{i}] = {pose!r}: must be [y, theta]")
-        yv, th = (float(_number(f"initial.poses[{i}]", v, "num")) for v in pose)
-        if abs(th) >= math.pi / 2:
-            raise GridError(f"initial.poses[{i}] = {pose!r}: |theta| must be < pi/2")
-        why = check_range("pose.y", yv)
-        if why:
-            raise GridError(f"initial.poses[{i}]: {why}")
-        poses.append((yv, th))
-    lim = data.get("limits", {})
-    integ = data.get("integration", {})
-    settings = {
-        "omega_max": float(get_default("sweep.omega_max", lim.get("omega_max"))),
-        "overshoot_tol": float(get_default("sweep.overshoot_tol", lim.get("overshoot_tol"))),
-        "max_memory_mb": float(get_default("sweep.max_memory_mb", lim.get("max_memory_mb"))),
-        "rtol": float(get_default("batch.rtol", integ.get("rtol"))),
-        "atol": float(get_default("batch.atol", integ.get("atol"))),
-        "validate": int(get_default("sweep.validate", integ.get("validate"))),
-        "chunk": int(get_default("sweep.chunk", integ.get("chunk"))),
-    }
-    for key, val in (
-        ("limits.omega_max", settings["omega_max"]),
-        ("limits.overshoot_tol", settings["overshoot_tol"]),
-        ("limits.max_memory_mb", settings["max_memory_mb"]),
-        ("integration.rtol", settings["rtol"]),
-        ("integration.atol", settings["atol"]),
-        ("integration.chunk", settings["chunk"]),
+    poses = list(checked.get("initial", {}).get("poses", ()))
+    settings = {}
+    for table, field_name in (
+        ("limits", "omega_max"),
+        ("limits", "overshoot_tol"),
+        ("limits", "max_memory_mb"),
+        ("integration", "rtol"),
+        ("integration", "atol"),
+        ("integration", "validate"),
+        ("integration", "chunk"),
     ):
-        if val <= 0:
-            raise GridError(f"{key} = {val!r}: must be > 0")
-    if settings["validate"] < 0:
-        raise GridError(f"integration.validate = {settings['validate']!r}: must be >= 0")
-    for table, keys in (("limits", lim), ("integration", integ)):
-        for key, value in keys.items():
-            why = check_range(f"{table}.{key}", value)
-            if why:
-                raise GridError(why)
+        k = _GRID_KEYS[table][field_name]
+        value = get_default(k.default_key, checked.get(table, {}).get(field_name))
+        settings[field_name] = int(value) if k.kind == "int" else float(value)
     ceiling = _memory_ceiling_mb()
     if settings["max_memory_mb"] > ceiling:
         raise GridError(
@@ -261,7 +206,7 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
             f"give a sweep ({ceiling:.0f} MB, sweep.memory_ceiling_mb)"
         )
     # the size, from the numbers alone, before any axis is allocated
-    counts = [_axis_count(name, data[name]) for name in AXES]
+    counts = [_axis_count(name, checked.get(name, {})) for name in AXES]
     n_loops = math.prod(counts) * max(1, len(poses))
     mem = _memory_mb(n_loops, settings["chunk"])
     if mem > settings["max_memory_mb"]:
@@ -270,7 +215,7 @@ def grid_from_dict(data: dict[str, Any]) -> Grid:
             f"{mem:.4g} MB for {n_loops} closed loops ({' x '.join(map(str, counts))} points x "
             f"{max(1, len(poses))} poses); shrink the grid or raise the limit"
         )
-    axes = {name: _axis(name, data[name]) for name in AXES}
+    axes = {name: _axis(name, checked.get(name, {})) for name in AXES}
     grid = Grid(axes=axes, poses=poses, **settings)
     return grid
 

@@ -3,7 +3,9 @@
 The paper's Section V is the default scenario, ``scenarios/paper.toml`` inside
 the package: the one place its parameters live. A user's scenario file may
 give any subset of the same keys; the rest take the paper's values. Every
-key, its unit and its constraint are in :data:`SCHEMA` and in the README.
+key is declared once, with its unit, range, default and doc, in :mod:`..keys`
+(the gains of ``[direction]`` and ``[endpoint]`` with their laws); :func:`..keys.check`
+checks each value's type and range.
 
 Validation rejects, with a :class:`ScenarioError` that names the key and
 the value: unknown tables or keys, wrong types, NaN or infinity anywhere,
@@ -19,14 +21,18 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, make_dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..limits import RANGES, check_range
+from ..keys import InvalidValue
+from ..keys import check as check_key
+from ..keys import defaults as declared_defaults
+from ..keys import tables as key_tables
+from ..limits import RANGES
 
 __all__ = [
     "DIRECTION_DEFAULTS",
@@ -55,196 +61,31 @@ class ScenarioWarning(UserWarning):
     """A valid scenario outside the convergence argument's assumptions (``s = 0``)."""
 
 
-# table -> key -> (kind, unit, description); kind "num" is a finite float.
+_CORE = ("", "camera", "robot", "gains", "initial", "line", "simulation")
+_SCENARIO_KEYS = key_tables("scenario")
+
+#: ``table -> key -> (kind, unit, doc)`` of the core tables, every key with the paper's value
+#: (a view of the declarations of :mod:`..keys`).
 SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
-    "": {
-        "name": ("str", "", "a short name"),
-        "description": ("str", "", "one line on what the scenario is"),
-    },
-    "camera": {
-        "f": ("num", "m", "focal length, > 0"),
-        "h": ("num", "m", "height of the camera above the floor, > 0"),
-        "spacing": (
-            "num",
-            "m",
-            "the two points of Eq. (6) lie this far either side of the robot along the line, > 0",
-        ),
-    },
-    "robot": {"s": ("num", "m/s", "translational speed; 0 is allowed but warned about")},
-    "gains": {
-        "K1": ("num", "", "gain of c1^2 in V (Eq. 12), > 0"),
-        "K2": ("num", "", "damping gain of Eq. (14), > 0"),
-        "K3": ("num", "", "gain of c3^2 in V (Eq. 12), > 0"),
-    },
-    "initial": {
-        "x": ("num", "m", "initial x"),
-        "y": ("num", "m", "initial y"),
-        "theta": ("num", "rad", "initial heading; |theta - line.angle| < pi/2"),
-    },
-    "line": {
-        "point": ("pair", "m", "a point of the floor line [x, y]"),
-        "angle": ("num", "rad", "direction of the line from the world x axis"),
-    },
-    "simulation": {
-        "horizon": ("num", "s", "length of the run, > 0"),
-        "dt": ("num", "s", "output sampling, > 0 and <= horizon"),
-        "rtol": ("num", "", "CVODES relative tolerance, > 0"),
-        "atol": ("num", "", "CVODES absolute tolerance, > 0"),
-        "settle_fraction": (
-            "num",
-            "",
-            "settling band as a fraction of max(|c1(0)|, |c3(0)|), in (0, 1)",
-        ),
-    },
+    t: {n: (k.kind, k.unit, k.doc) for n, k in _SCENARIO_KEYS[t].items()} for t in _CORE
 }
 _MAX_SAMPLES = 2_000_000
 
-#: Optional tables: a camera as its datasheet describes it, and the targets of ``linetrack design``.
-#: Left out, a scenario is the paper's idealised camera (``camera.f`` on the image plane).
+#: Optional tables: a camera as its datasheet describes it, the targets of ``linetrack design``,
+#: the limits and the Section VII studies' settings (a view of the declarations of :mod:`..keys`;
+#: the gains of ``[direction]`` and ``[endpoint]`` are the built-in laws' parameters). Left out,
+#: a scenario is the paper's idealised camera (``camera.f`` on the image plane).
 OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
-    "sensor": {
-        "resolution": ("intpair", "px", "image width (along the heading, u) and height (v), > 0"),
-        "focal_px": ("num", "px", "focal length in pixels, > 0"),
-        "focal_mm": ("num", "mm", "focal length, with pixel_pitch_um instead of focal_px"),
-        "pixel_pitch_um": ("num", "um", "pixel pitch, with focal_mm"),
-        "fov_deg": ("num", "deg", "field of view across the width, instead of a focal length"),
-        "principal_point": ("pair", "px", "[u, v] of the optical axis, from the image's corner"),
-        "frame_rate": ("num", "1/s", "frames per second, > 0"),
-        "latency_frames": ("int", "frames", "frames between a picture and the input from it, >= 0"),
-        "noise_px": ("num", "px", "standard deviation of each image coordinate, >= 0"),
-    },
-    "design": {
-        "zeta": ("num", "", "target damping ratio of the linearised loop, > 0"),
-        "settling_time": ("num", "s", "target settling time of the 2 % band, > 0"),
-        "omega_max": ("num", "rad/s", "the actuator's limit on |omega|, > 0"),
-        "no_crossing": ("bool", "", "the robot must not cross the line (overshoot of y)"),
-        "poses": (
-            "poses",
-            "m, rad",
-            "initial poses [y, theta] relative to the line to verify from",
-        ),
-    },
-    "limits": {
-        "y_min": ("num", "m", "lower lateral limit relative to the line, < 0"),
-        "y_max": ("num", "m", "upper lateral limit relative to the line, > 0"),
-        "omega_max": ("num", "rad/s", "the actuator's limit on |omega|, > 0"),
-        "s_max": (
-            "num",
-            "m/s",
-            "the limit on |s| when the speed is a control (linetrack endpoint), > 0",
-        ),
-    },
-    "endpoint": {
-        "siegwart_k_rho": ("num", "1/s", "textbook polar law, the book's gains: k_rho, > 0"),
-        "siegwart_k_alpha": ("num", "1/s", "k_alpha, > 0"),
-        "siegwart_k_beta": ("num", "1/s", "k_beta, < 0"),
-        "corke_k_rho": ("num", "1/s", "the same law with Corke's gains: k_rho, > 0"),
-        "corke_k_alpha": ("num", "1/s", "k_alpha, > 0"),
-        "corke_k_beta": ("num", "1/s", "k_beta, < 0"),
-        "aicardi_gamma": ("num", "1/s", "Aicardi et al.: u = gamma e cos(alpha), > 0"),
-        "aicardi_k": ("num", "1/s", "Aicardi et al.: bearing gain k, > 0"),
-        "aicardi_h": ("num", "", "Aicardi et al.: weight h of theta_A^2 in V, > 0"),
-        "ours_k": ("num", "1/s", "ours: s = k p, the distance's rate, > 0"),
-        "ours_lambda": (
-            "num",
-            "1/s",
-            "ours: the bearing's rate, > 0 (E stays in the image if <= k a^3/(b^2 sqrt(a^2+b^2)))",
-        ),
-        "ours_k_theta": ("num", "1/s", "ours: the spin's heading gain, > 0"),
-        "park_radius": (
-            "num",
-            "m",
-            "ours: spin in place once E is this close, > 0 and below the image's half-extents",
-        ),
-        "n_u": ("int", "", "end-point positions across the image's width in the maps, >= 2"),
-        "n_v": ("int", "", "end-point positions across the image's height, >= 2"),
-        "n_theta": ("int", "", "initial headings in (-pi, pi], >= 4"),
-        "horizon": ("num", "s", "length of each run of the maps before any longer look, > 0"),
-        "dt": ("num", "s", "the maps' RK4 step, > 0"),
-        "line_length": (
-            "num",
-            "m",
-            "the camera loop measures the line's direction from E and the line point this far behind it, > 0",
-        ),
-        "seed": ("int", "", "seed of the noise"),
-        "mpc_samples": ("int", "", "initial poses of the predictive reference's sample, >= 1"),
-    },
-    "direction": {
-        "samson_k2": ("num", "1/m^2", "Samson's law: gain of y^2/2 in V, > 0"),
-        "samson_k3": ("num", "1/m", "Samson's law: heading damping per metre travelled, > 0"),
-        "gvf_ke": ("num", "1/m", "vector field: course slope, theta_d = -atan(k_e y), > 0"),
-        "gvf_kd": ("num", "1/s", "vector field: heading-error gain, > 0"),
-        "blf_k": ("num", "1/m", "barrier law: gain of the log barrier in V, > 0"),
-        "blf_kh": ("num", "1/s", "barrier law: heading damping, > 0"),
-        "ours_ke": ("num", "1/m", "ours: course slope, > 0"),
-        "ours_kd": ("num", "1/s", "ours: heading-error gain, > 0"),
-        "ours_alpha": (
-            "num",
-            "1/s",
-            "ours: decay rate allowed to the barrier, dh/dt >= -alpha h, > 0",
-        ),
-        "margin": ("num", "m", "ours: the filter keeps this far inside each limit, >= 0"),
-        "n_y": ("int", "", "initial offsets across the limits in the maps, >= 2"),
-        "n_theta": ("int", "", "initial headings in (-pi, pi] in the maps, >= 4"),
-        "horizon": ("num", "s", "length of each run of the maps before any longer look, > 0"),
-        "dt": ("num", "s", "the maps' RK4 step, > 0"),
-        "noise": ("num", "image units", "std of each image coordinate of the two points, >= 0"),
-        "frame_rate": ("num", "1/s", "frames per second of the noisy, delayed loop, > 0"),
-        "latency_frames": ("int", "frames", "latency of the noisy loop, >= 0"),
-        "seed": ("int", "", "seed of the noise"),
-        "mpc_n_y": ("int", "", "offsets of the predictive reference's sample, >= 1"),
-        "mpc_n_theta": ("int", "", "headings of the predictive reference's sample, >= 1"),
-    },
+    t: {n: (k.kind, k.unit, k.doc) for n, k in keys_.items()}
+    for t, keys_ in _SCENARIO_KEYS.items()
+    if t not in _CORE
 }
 
 #: The values of ``[endpoint]`` that a scenario leaves out (``linetrack endpoint``).
-ENDPOINT_DEFAULTS: dict[str, float | int] = {
-    "siegwart_k_rho": 3.0,
-    "siegwart_k_alpha": 8.0,
-    "siegwart_k_beta": -1.5,
-    "corke_k_rho": 1.0,
-    "corke_k_alpha": 5.0,
-    "corke_k_beta": -2.0,
-    "aicardi_gamma": 1.0,
-    "aicardi_k": 2.0,
-    "aicardi_h": 1.0,
-    "ours_k": 2.0,
-    "ours_lambda": 2.5,
-    "ours_k_theta": 4.0,
-    "park_radius": 0.006,
-    "n_u": 48,
-    "n_v": 36,
-    "n_theta": 64,
-    "horizon": 20.0,
-    "dt": 0.02,
-    "line_length": 0.1,
-    "seed": 20261215,
-    "mpc_samples": 12,
-}
+ENDPOINT_DEFAULTS: dict[str, float | int] = declared_defaults("scenario", "endpoint")
 
 #: The values of ``[direction]`` that a scenario leaves out (``linetrack direction``).
-DIRECTION_DEFAULTS: dict[str, float | int] = {
-    "samson_k2": 2.0,
-    "samson_k3": 2.0,
-    "gvf_ke": 1.25,
-    "gvf_kd": 0.625,
-    "blf_k": 1.0,
-    "blf_kh": 0.75,
-    "ours_ke": 1.25,
-    "ours_kd": 0.625,
-    "ours_alpha": 2.0,
-    "margin": 0.0,
-    "n_y": 200,
-    "n_theta": 360,
-    "horizon": 30.0,
-    "dt": 0.02,
-    "noise": 0.002,
-    "frame_rate": 30.0,
-    "latency_frames": 1,
-    "seed": 20261214,
-    "mpc_n_y": 3,
-    "mpc_n_theta": 8,
-}
+DIRECTION_DEFAULTS: dict[str, float | int] = declared_defaults("scenario", "direction")
 
 
 @dataclass(frozen=True)
@@ -347,101 +188,31 @@ class Limits:
     s_max: float | None = None
 
 
-@dataclass(frozen=True)
-class EndpointSettings:
-    """Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table).
-
-    Attributes
-    ----------
-    siegwart_k_rho, siegwart_k_alpha, siegwart_k_beta : float
-        The textbook polar law with the book's gains.
-    corke_k_rho, corke_k_alpha, corke_k_beta : float
-        The same law with Corke's gains.
-    aicardi_gamma, aicardi_k, aicardi_h : float
-        Aicardi et al.'s law.
-    ours_k, ours_lambda, ours_k_theta, park_radius : float
-        Ours: the distance's and the bearing's rates, the spin's gain, the spin's radius [m].
-    n_u, n_v, n_theta : int
-        Size of the grid of initial poses (end point in the image x heading).
-    horizon, dt : float
-        Length of each run before any longer look, and the RK4 step [s].
-    line_length : float
-        The camera loop's second line point lies this far behind E [m].
-    seed : int
-        Seed of the noise.
-    mpc_samples : int
-        Initial poses of the predictive reference's sample.
-    """
-
-    siegwart_k_rho: float
-    siegwart_k_alpha: float
-    siegwart_k_beta: float
-    corke_k_rho: float
-    corke_k_alpha: float
-    corke_k_beta: float
-    aicardi_gamma: float
-    aicardi_k: float
-    aicardi_h: float
-    ours_k: float
-    ours_lambda: float
-    ours_k_theta: float
-    park_radius: float
-    n_u: int
-    n_v: int
-    n_theta: int
-    horizon: float
-    dt: float
-    line_length: float
-    seed: int
-    mpc_samples: int
+def _settings(table: str, doc: str) -> type:
+    """A frozen dataclass of one table's keys, in declaration order, typed by their kinds."""
+    declared = _SCENARIO_KEYS[table]
+    cls = make_dataclass(
+        f"{table.capitalize()}Settings",
+        [(n, int if k.kind == "int" else float) for n, k in declared.items()],
+        frozen=True,
+    )
+    cls.__module__ = __name__
+    lines = [
+        f"{k.name} : {'int' if k.kind == 'int' else 'float'}\n    {k.doc}"
+        for k in declared.values()
+    ]
+    cls.__doc__ = f"{doc}\n\nAttributes\n----------\n" + "\n".join(lines)
+    return cls
 
 
-@dataclass(frozen=True)
-class DirectionSettings:
-    """Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table).
-
-    Attributes
-    ----------
-    samson_k2, samson_k3, gvf_ke, gvf_kd, blf_k, blf_kh, ours_ke, ours_kd, ours_alpha : float
-        The controllers' gains (see :data:`OPTIONAL_SCHEMA`).
-    margin : float
-        How far inside each limit ours keeps [m].
-    n_y, n_theta : int
-        Size of the grid of initial poses.
-    horizon, dt : float
-        Length of each run before any longer look, and the RK4 step [s].
-    noise : float
-        Standard deviation of each image coordinate (units of ``camera.f``).
-    frame_rate : float
-        Frames per second of the noisy, delayed loop.
-    latency_frames : int
-        Its latency.
-    seed : int
-        Seed of the noise.
-    mpc_n_y, mpc_n_theta : int
-        Size of the predictive reference's sample of poses.
-    """
-
-    samson_k2: float
-    samson_k3: float
-    gvf_ke: float
-    gvf_kd: float
-    blf_k: float
-    blf_kh: float
-    ours_ke: float
-    ours_kd: float
-    ours_alpha: float
-    margin: float
-    n_y: int
-    n_theta: int
-    horizon: float
-    dt: float
-    noise: float
-    frame_rate: float
-    latency_frames: int
-    seed: int
-    mpc_n_y: int
-    mpc_n_theta: int
+#: Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table), one field per key.
+EndpointSettings = _settings(
+    "endpoint", "Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table)."
+)
+#: Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table), one field per key.
+DirectionSettings = _settings(
+    "direction", "Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table)."
+)
 
 
 @dataclass(frozen=True)
@@ -502,8 +273,8 @@ class Scenario:
     sensor: Sensor | None = None
     design: DesignTargets | None = None
     limits: Limits | None = None
-    direction: DirectionSettings = DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
-    endpoint: EndpointSettings = EndpointSettings(**ENDPOINT_DEFAULTS)  # type: ignore[arg-type]
+    direction: DirectionSettings = DirectionSettings(**DIRECTION_DEFAULTS)  # noqa: RUF009 (frozen)
+    endpoint: EndpointSettings = EndpointSettings(**ENDPOINT_DEFAULTS)  # noqa: RUF009 (frozen)
 
     @property
     def params(self) -> dict[str, float]:
@@ -622,22 +393,12 @@ def _key(table: str, key: str) -> str:
     return f"{table}.{key}" if table else key
 
 
-def _check_value(table: str, key: str, kind: str, value: Any) -> Any:
-    name = _key(table, key)
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ScenarioError(f"{name} = {value!r}: must be a string")
-        return value
-    if kind == "pair":
-        if not (isinstance(value, list) and len(value) == 2):
-            raise ScenarioError(f"{name} = {value!r}: must be a list of two numbers [x, y]")
-        return tuple(_check_value(table, f"{key}[{i}]", "num", v) for i, v in enumerate(value))
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{name} = {value!r}: must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(f"{name} = {value!r}: must be finite (no NaN or infinity)")
-    return value
+def _check(table: str, key: str, value: Any) -> Any:
+    """The value of ``table.key`` as declared (:func:`..check_key`: its kind, then its range)."""
+    try:
+        return check_key(_SCENARIO_KEYS[table][key], value)
+    except InvalidValue as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _merge(base: dict[str, Any], user: dict[str, Any]) -> dict[str, Any]:
@@ -676,54 +437,7 @@ def _optional(table: str, data: dict[str, Any]) -> dict[str, Any]:
             raise ScenarioError(
                 f"{table}.{key} = {value!r}: unknown key (known in [{table}]: {known})"
             )
-        kind = OPTIONAL_SCHEMA[table][key][0]
-        name = f"{table}.{key}"
-        if kind == "intpair":
-            if not (
-                isinstance(value, list)
-                and len(value) == 2
-                and all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in value)
-            ):
-                raise ScenarioError(
-                    f"{name} = {value!r}: must be [width, height], positive integers"
-                )
-            lo, hi = RANGES.get(name, (-math.inf, math.inf))
-            if not all(lo <= x <= hi for x in value):
-                raise ScenarioError(
-                    f"{name} = {value!r}: width and height must be in [{lo:g}, {hi:g}]"
-                )
-            value = (int(value[0]), int(value[1]))
-        elif kind == "int":
-            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
-                raise ScenarioError(f"{name} = {value!r}: must be an integer >= 0")
-            why = check_range(name, value) if name in RANGES else None
-            if why:
-                raise ScenarioError(why)
-        elif kind == "bool":
-            if not isinstance(value, bool):
-                raise ScenarioError(f"{name} = {value!r}: must be true or false")
-        elif kind == "poses":
-            if not (isinstance(value, list) and value and all(isinstance(p, list) for p in value)):
-                raise ScenarioError(f"{name} = {value!r}: must be a list of [y, theta] poses")
-            value = tuple(
-                _check_value(table, f"{key}[{i}]", "pair", p) for i, p in enumerate(value)
-            )
-            for y_, th in value:
-                for sub, val in (("pose.y", y_), ("initial.theta", th)):
-                    why = check_range(sub, val)
-                    if why:
-                        raise ScenarioError(f"{name}: {why}")
-                if abs(th) >= math.pi / 2:
-                    raise ScenarioError(
-                        f"{name} = {list(map(list, value))!r}: every heading must satisfy |theta| < pi/2"
-                    )
-        else:
-            value = _check_value(table, key, kind, value)
-            for item in value if isinstance(value, tuple) else (value,):
-                why = check_range(name, item) if name in RANGES else None
-                if why:
-                    raise ScenarioError(why)
-        out[key] = value
+        out[key] = _check(table, key, value)
     return out
 
 
@@ -754,13 +468,6 @@ def _sensor(data: dict[str, Any]) -> tuple[Sensor, str] | None:
         )
     if ("focal_mm" in v) != ("pixel_pitch_um" in v):
         raise ScenarioError("[sensor]: sensor.focal_mm and sensor.pixel_pitch_um go together")
-    for key in ("focal_px", "focal_mm", "pixel_pitch_um", "frame_rate"):
-        if key in v and v[key] <= 0:
-            raise ScenarioError(f"sensor.{key} = {v[key]!r}: must be > 0")
-    if "fov_deg" in v and not 0 < v["fov_deg"] < 180:
-        raise ScenarioError(f"sensor.fov_deg = {v['fov_deg']!r}: must be in (0, 180)")
-    if v.get("noise_px", 0.0) < 0:
-        raise ScenarioError(f"sensor.noise_px = {v['noise_px']!r}: must be >= 0")
     width, height = v["resolution"]
     if "focal_px" in v:
         focal = v["focal_px"]
@@ -799,9 +506,8 @@ def _design(data: dict[str, Any]) -> DesignTargets | None:
     for key in ("zeta", "settling_time"):
         if key not in v:
             raise ScenarioError(f"[design]: needs design.{key}")
-    for key in ("zeta", "settling_time", "omega_max"):
-        if key in v and v[key] <= 0:
-            raise ScenarioError(f"design.{key} = {v[key]!r}: must be > 0")
+    if "poses" in v and not v["poses"]:
+        raise ScenarioError("design.poses = []: must be a list of [y, theta] poses")
     no_crossing = v.get("no_crossing", True)
     if no_crossing and v["zeta"] < 1:
         raise ScenarioError(
@@ -831,30 +537,13 @@ def _limits(data: dict[str, Any]) -> Limits | None:
         raise ScenarioError(f"limits.y_min = {v['y_min']!r}: must be < 0 (the line is inside)")
     if "y_max" in v and not v["y_max"] > 0:
         raise ScenarioError(f"limits.y_max = {v['y_max']!r}: must be > 0 (the line is inside)")
-    for key in ("omega_max", "s_max"):
-        if key in v and not v[key] > 0:
-            raise ScenarioError(f"limits.{key} = {v[key]!r}: must be > 0")
     return Limits(
         y_min=v.get("y_min"), y_max=v.get("y_max"), omega_max=v["omega_max"], s_max=v.get("s_max")
     )
 
 
-_ENDPOINT_MINIMUM = {"n_u": 2, "n_v": 2, "n_theta": 4, "mpc_samples": 1}
-
-
 def _endpoint(data: dict[str, Any]) -> EndpointSettings:
     v = {**ENDPOINT_DEFAULTS, **_optional("endpoint", data)}
-    for key, value in v.items():
-        if key in _ENDPOINT_MINIMUM:
-            if value < _ENDPOINT_MINIMUM[key]:
-                raise ScenarioError(
-                    f"endpoint.{key} = {value!r}: must be >= {_ENDPOINT_MINIMUM[key]}"
-                )
-        elif key.endswith("_k_beta"):
-            if not value < 0:
-                raise ScenarioError(f"endpoint.{key} = {value!r}: must be < 0")
-        elif key != "seed" and not value > 0:
-            raise ScenarioError(f"endpoint.{key} = {value!r}: must be > 0")
     if v["dt"] > v["horizon"]:
         raise ScenarioError(
             f"endpoint.dt = {v['dt']!r}: must be <= endpoint.horizon = {v['horizon']!r}"
@@ -871,22 +560,8 @@ def _endpoint(data: dict[str, Any]) -> EndpointSettings:
     return EndpointSettings(**v)
 
 
-_DIRECTION_MINIMUM = {"n_y": 2, "n_theta": 4, "mpc_n_y": 1, "mpc_n_theta": 1}
-
-
 def _direction(data: dict[str, Any]) -> DirectionSettings:
     v = {**DIRECTION_DEFAULTS, **_optional("direction", data)}
-    for key, value in v.items():
-        if key in _DIRECTION_MINIMUM:
-            if value < _DIRECTION_MINIMUM[key]:
-                raise ScenarioError(
-                    f"direction.{key} = {value!r}: must be >= {_DIRECTION_MINIMUM[key]}"
-                )
-        elif key in ("margin", "noise"):
-            if value < 0:
-                raise ScenarioError(f"direction.{key} = {value!r}: must be >= 0")
-        elif key not in ("seed", "latency_frames") and value <= 0:
-            raise ScenarioError(f"direction.{key} = {value!r}: must be > 0")
     if v["dt"] > v["horizon"]:
         raise ScenarioError(
             f"direction.dt = {v['dt']!r}: must be <= direction.horizon = {v['horizon']!r}"
@@ -946,27 +621,17 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         data = {**data, "camera": {**(data.get("camera") or {}), "f": sensor.focal_px}}
     merged = _merge(base if base is not None else _paper_dict(), data)
     values: dict[str, Any] = {}
-    for table, keys in SCHEMA.items():
-        for key, (kind, _unit, _doc) in keys.items():
+    for table, declared in SCHEMA.items():  # each value's kind and range (check_key)
+        for key in declared:
             raw = merged[key] if not table else merged[table][key]
-            values[_key(table, key)] = _check_value(table, key, kind, raw)
+            try:
+                values[_key(table, key)] = check_key(_SCENARIO_KEYS[table][key], raw)
+            except InvalidValue as exc:
+                why = str(exc)
+                if table == "camera" and key == "f" and sensor is not None:  # derived: its source
+                    raise ScenarioError(f"{focal_source}: gives {why}") from None
+                raise ScenarioError(why) from None
     v = values
-    for key, val in v.items():  # the accepted ranges (limits.RANGES)
-        if key in RANGES:
-            for item in val if isinstance(val, tuple) else (val,):
-                why = check_range(key, item)
-                if why and key == "camera.f" and sensor is not None:  # derived: name the source
-                    raise ScenarioError(
-                        f"{focal_source}: gives camera.f = {why.split(' = ', 1)[1]}"
-                    )
-                if why:
-                    raise ScenarioError(why)
-    for key in ("camera.f", "camera.h", "camera.spacing", "gains.K1", "gains.K2", "gains.K3"):
-        if v[key] <= 0:
-            raise ScenarioError(f"{key} = {v[key]!r}: must be > 0")
-    for key in ("simulation.horizon", "simulation.dt", "simulation.rtol", "simulation.atol"):
-        if v[key] <= 0:
-            raise ScenarioError(f"{key} = {v[key]!r}: must be > 0")
     if v["simulation.dt"] > v["simulation.horizon"]:
         raise ScenarioError(
             f"simulation.dt = {v['simulation.dt']!r}: must be <= simulation.horizon = {v['simulation.horizon']!r}"

@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..defaults import get_default
-from ..limits import check_range
+from ..keys import InvalidValue
+from ..keys import check as check_key
+from ..keys import tables as key_tables
 from ..numeric.scenario import Scenario
 from ..records import Record
 
@@ -86,78 +88,11 @@ class RobustnessConfig:
     delay_K2: tuple[float, ...] = _default("delay_K2")
 
 
-#: Each key and the kind of value it takes.
-CONFIG_KEYS = {
-    "kappa": "range",
-    "yaw_deg": "range",
-    "tilt_deg": "range",
-    "offset_m": "range",
-    "resolution": "pair",
-    "pixel_size": "pos",
-    "noise_px": "nonneg",
-    "frame_rate": "pos",
-    "delay_frames": "int",
-    "omega_max": "range",
-    "seed": "int",
-    "monte_carlo_draws": "int",
-    "delay_K2": "list",
-}
+_CONFIG_KEYS = key_tables("config")[""]
+#: Each key and the kind of value it takes (a view of the declarations of :mod:`..keys`).
+CONFIG_KEYS = {name: k.kind for name, k in _CONFIG_KEYS.items()}
 if set(CONFIG_KEYS) != {f.name for f in fields(RobustnessConfig)}:  # one list of keys
-    raise RuntimeError("CONFIG_KEYS and RobustnessConfig disagree")
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool)
-
-
-def _check(key: str, val: Any) -> Any:
-    kind = CONFIG_KEYS[key]
-    if kind == "range":
-        ok = isinstance(val, list) and len(val) == 3 and all(_is_number(v) for v in val)
-        if (
-            not ok
-            or not all(math.isfinite(v) for v in val)
-            or int(val[2]) != val[2]
-            or val[2] < 1
-            or val[1] < val[0]
-        ):
-            raise RobustnessError(
-                f"{key} = {val!r}: must be [min, max, count] with min <= max and count >= 1"
-            )
-        if key in ("kappa", "omega_max") and val[0] <= 0:
-            raise RobustnessError(f"{key} = {val!r}: must be > 0")
-        return (float(val[0]), float(val[1]), int(val[2]))
-    if kind == "pair":
-        if not (
-            isinstance(val, list)
-            and len(val) == 2
-            and all(isinstance(v, int) and not isinstance(v, bool) for v in val)
-        ):
-            raise RobustnessError(f"{key} = {val!r}: must be [width, height] in pixels")
-        if min(val) <= 0:
-            raise RobustnessError(f"{key} = {val!r}: must be positive")
-        return (int(val[0]), int(val[1]))
-    if kind == "list":
-        if not (isinstance(val, list) and val and all(_is_number(v) for v in val)):
-            raise RobustnessError(f"{key} = {val!r}: must be a non-empty list of numbers")
-        if not all(math.isfinite(v) and v > 0 for v in val):
-            raise RobustnessError(f"{key} = {val!r}: every value must be finite and > 0")
-        return tuple(float(v) for v in val)
-    if kind == "int":
-        if not isinstance(val, int) or isinstance(val, bool):
-            raise RobustnessError(f"{key} = {val!r}: must be an integer")
-        if key == "delay_frames" and val < 0:
-            raise RobustnessError(f"{key} = {val!r}: must be >= 0")
-        if key == "monte_carlo_draws" and val < 1:
-            raise RobustnessError(f"{key} = {val!r}: must be >= 1")
-        return val
-    if not _is_number(val) or not math.isfinite(val):
-        raise RobustnessError(f"{key} = {val!r}: must be a finite number")
-    if kind == "pos" and val <= 0:
-        raise RobustnessError(f"{key} = {val!r}: must be > 0")
-    if kind == "nonneg" and val < 0:
-        raise RobustnessError(f"{key} = {val!r}: must be >= 0")
-    return float(val)
+    raise RuntimeError("the declared config keys and RobustnessConfig disagree")
 
 
 def config_from_dict(data: dict[str, Any]) -> RobustnessConfig:
@@ -176,8 +111,8 @@ def config_from_dict(data: dict[str, Any]) -> RobustnessConfig:
     Raises
     ------
     RobustnessError
-        For unknown keys, wrong types, a non-positive resolution, pixel size
-        or frame rate, a negative delay or noise, a kappa or omega_max <= 0.
+        For unknown keys, wrong types and values outside their ranges (:mod:`..keys`,
+        ``limits.RANGES``).
 
     Examples
     --------
@@ -186,20 +121,16 @@ def config_from_dict(data: dict[str, Any]) -> RobustnessConfig:
     >>> config_from_dict({"frame_rate": -1})
     Traceback (most recent call last):
     ...
-    linetrack_analysis.robustness.config.RobustnessError: frame_rate = -1: must be > 0
+    linetrack_analysis.robustness.config.RobustnessError: frame_rate = -1.0: must be in [0.001, 1e+06]
     """
     values: dict[str, Any] = {}
     for key, val in data.items():
         if key not in CONFIG_KEYS:
             raise RobustnessError(f"{key} = {val!r}: unknown key (known: {', '.join(CONFIG_KEYS)})")
-        values[key] = _check(key, val)
-        items = values[key] if isinstance(values[key], tuple) else (values[key],)
-        if CONFIG_KEYS[key] == "range":
-            items = items[:2]  # min and max; the count is bounded by the size check
-        for item in items:
-            why = check_range(key, item)
-            if why:
-                raise RobustnessError(why)
+        try:  # its kind, then its range (a range's min and max; the size checks bound its count)
+            values[key] = check_key(_CONFIG_KEYS[key], val)
+        except InvalidValue as exc:
+            raise RobustnessError(str(exc)) from None
     return RobustnessConfig(**values)
 
 

@@ -36,9 +36,11 @@ from importlib import import_module
 import sympy as sp
 
 __all__ = [
+    "GAIN_RANGE",
     "KINDS",
     "Controller",
     "Parameter",
+    "builtins",
     "extra",
     "names",
     "register",
@@ -58,6 +60,8 @@ KINDS: dict[str, tuple[str, str]] = {
         "linetrack_analysis.symbolic.endpoint",
     ),
 }
+#: The accepted range of a positive gain, both ends included (``limits.RANGES``).
+GAIN_RANGE = (1e-9, 1e9)
 #: Headings a law may read: wrapped into (-pi, pi], or as integrated.
 HEADINGS = ("wrapped", "unwrapped")
 #: Domains: where the law is defined (``half_plane``: ``|theta| < pi/2`` less the model's margin).
@@ -80,12 +84,15 @@ class Parameter:
         The scenario key its value is read from (``gains.K2``, ``direction.samson_k2``); for a
         law's own parameter not in any scenario table, a name of its own (``toy.k``).
     value : float or None
-        The value where the scenario has no such key (a user's or a test's law); ``None``:
-        the scenario must give it.
+        The value where the scenario has no such key (a user's or a test's law); for a key of a
+        scenario table (``direction.*``, ``endpoint.*``), the default of that key (the
+        declarations of :mod:`..keys` read it from here). ``None``: the scenario must give it.
     unit : str
         Its unit.
     doc : str
-        One line on it.
+        One line on it (the reference's table of the key shows it).
+    range : tuple of float
+        ``(min, max)``, both included: the accepted range of the key (``limits.RANGES``).
     """
 
     symbol: sp.Symbol
@@ -93,6 +100,7 @@ class Parameter:
     value: float | None = None
     unit: str = ""
     doc: str = ""
+    range: tuple[float, float] = GAIN_RANGE
 
     @property
     def name(self) -> str:
@@ -219,12 +227,41 @@ class Controller:
 
 _REGISTRY: dict[str, dict[str, Controller]] = {kind: {} for kind in KINDS}
 _LOADED: set[str] = set()
+_BUILTINS: dict[str, tuple[Controller, ...]] = {}
 
 
 def _load_builtins(kind: str) -> None:
     if kind not in _LOADED:
         _LOADED.add(kind)
         import_module(KINDS[kind][1])  # declares and registers the kind's built-in laws
+        _BUILTINS[kind] = tuple(_REGISTRY[kind].values())
+
+
+def builtins(kind: str) -> tuple[Controller, ...]:
+    """The built-in laws of a kind, as its module declares them, whatever else is registered.
+
+    Their parameters' scenario keys (``direction.samson_k2``, ...) are the keys of the
+    scenario's ``[direction]`` and ``[endpoint]`` tables (:mod:`..keys`). No equation.
+
+    Parameters
+    ----------
+    kind : str
+        A key of :data:`KINDS`.
+
+    Returns
+    -------
+    tuple of Controller
+        In registration order.
+
+    Examples
+    --------
+    >>> [c.name for c in builtins("endpoint")]
+    ['siegwart', 'corke', 'aicardi', 'ours']
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind = {kind!r}: not one of {list(KINDS)}")
+    _load_builtins(kind)
+    return _BUILTINS[kind]
 
 
 def register(controller: Controller, *, replace: bool = False) -> Controller:

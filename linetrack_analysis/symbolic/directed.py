@@ -68,7 +68,7 @@ from functools import cache
 
 import sympy as sp
 
-from .controllers import Controller, Parameter, register
+from .controllers import GAIN_RANGE, Controller, Parameter, register
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
 from .symbols import K1, K2, K3, c1, c3, f, h, lam, omega, omega_max, s, theta, y
@@ -648,8 +648,8 @@ def proofs() -> tuple[Proof, ...]:
 def _declare() -> tuple[Controller, ...]:
     """The built-in directed-line laws, declared once (registered in :data:`CONTROLLERS`' order)."""
 
-    def par(symbol, key, unit, doc):
-        return Parameter(symbol=symbol, key=key, unit=unit, doc=doc)
+    def par(symbol, key, unit, doc, value=None, range_=GAIN_RANGE):
+        return Parameter(symbol=symbol, key=key, value=value, unit=unit, doc=doc, range=range_)
 
     return (
         Controller(
@@ -673,8 +673,14 @@ def _declare() -> tuple[Controller, ...]:
             citation="C. Samson, ICARCV 1992; Micaelli and Samson, INRIA RR-2097, 1993",
             omega=law("samson"),
             parameters=(
-                par(k2, "direction.samson_k2", "1/m^2", "gain of y^2/2 in V"),
-                par(k3, "direction.samson_k3", "1/m", "heading damping per metre travelled"),
+                par(k2, "direction.samson_k2", "1/m^2", "Samson's law: gain of y^2/2 in V", 2.0),
+                par(
+                    k3,
+                    "direction.samson_k3",
+                    "1/m",
+                    "Samson's law: heading damping per metre travelled",
+                    2.0,
+                ),
             ),
             heading="unwrapped",
             equations="Eq. (10); Section VII",
@@ -686,8 +692,14 @@ def _declare() -> tuple[Controller, ...]:
             citation="Kapitanyuk, Proskurnikov and Cao, IEEE TCST 26(4), 2018",
             omega=law("gvf"),
             parameters=(
-                par(k_e, "direction.gvf_ke", "1/m", "course slope"),
-                par(k_d, "direction.gvf_kd", "1/s", "heading-error gain"),
+                par(
+                    k_e,
+                    "direction.gvf_ke",
+                    "1/m",
+                    "Vector field: course slope, theta_d = -atan(k_e y)",
+                    1.25,
+                ),
+                par(k_d, "direction.gvf_kd", "1/s", "Vector field: heading-error gain", 0.625),
             ),
             equations="Eq. (10); Section VII",
         ),
@@ -698,8 +710,10 @@ def _declare() -> tuple[Controller, ...]:
             citation="Tee, Ge and Tay, Automatica 45(4), 2009",
             omega=law("blf"),
             parameters=(
-                par(k_b, "direction.blf_k", "1/m", "gain of the log barrier in V"),
-                par(k_h, "direction.blf_kh", "1/s", "heading damping"),
+                par(
+                    k_b, "direction.blf_k", "1/m", "Barrier law: gain of the log barrier in V", 1.0
+                ),
+                par(k_h, "direction.blf_kh", "1/s", "Barrier law: heading damping", 0.75),
             ),
             at_barrier="clip",
             barrier=b,
@@ -713,13 +727,26 @@ def _declare() -> tuple[Controller, ...]:
             citation="this toolkit (Section VII, problem 1)",
             omega=law("ours"),
             parameters=(
-                par(k_e, "direction.ours_ke", "1/m", "course slope"),
-                par(k_d, "direction.ours_kd", "1/s", "heading-error gain"),
+                par(k_e, "direction.ours_ke", "1/m", "Ours: course slope", 1.25),
+                par(k_d, "direction.ours_kd", "1/s", "Ours: heading-error gain", 0.625),
             ),
             safety_filter=True,
             engine_parameters=(
-                par(alpha, "direction.ours_alpha", "1/s", "decay rate allowed to the barrier"),
-                par(sp.Symbol("margin"), "direction.margin", "m", "kept inside each limit"),
+                par(
+                    alpha,
+                    "direction.ours_alpha",
+                    "1/s",
+                    "Ours: decay rate allowed to the barrier, dh/dt >= -alpha h",
+                    2.0,
+                ),
+                par(
+                    sp.Symbol("margin"),
+                    "direction.margin",
+                    "m",
+                    "Ours: the filter keeps this far inside each limit",
+                    0.0,
+                    (0.0, 1e6),
+                ),
             ),
             equations="Eq. (10); Section VII",
         ),

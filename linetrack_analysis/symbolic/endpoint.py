@@ -66,7 +66,7 @@ from functools import cache
 
 import sympy as sp
 
-from .controllers import Controller, Parameter, register
+from .controllers import GAIN_RANGE, Controller, Parameter, register
 from .directed import Proof, directed_feature
 from .geometry import normalised_line, project_floor_point
 from .lyapunov import control_law
@@ -570,17 +570,21 @@ def proofs() -> tuple[Proof, ...]:
     return tuple(out)
 
 
+#: The accepted range of the textbook law's k_beta (negative).
+_NEGATIVE = (-1e9, -1e-9)
+
+
 def _declare() -> tuple[Controller, ...]:
     """The built-in end-point laws, declared once (registered in :data:`CONTROLLERS`' order)."""
 
-    def par(symbol, key, unit, doc):
-        return Parameter(symbol=symbol, key=key, unit=unit, doc=doc)
+    def par(symbol, key, unit, doc, value=None, range_=GAIN_RANGE):
+        return Parameter(symbol=symbol, key=key, value=value, unit=unit, doc=doc, range=range_)
 
     v_tb, w_tb = textbook_law()
     u_a, w_a = aicardi_law()
     s_o, w_o = ours_approach()
 
-    def textbook(name: str, who: str, citation: str) -> Controller:
+    def textbook(name: str, who: str, citation: str, gains) -> Controller:
         return Controller(
             name=name,
             kind="endpoint",
@@ -590,18 +594,26 @@ def _declare() -> tuple[Controller, ...]:
             s=v_tb,
             features=(rho, alpha, beta),
             parameters=(
-                par(k_rho, f"endpoint.{name}_k_rho", "1/s", f"{who}: k_rho"),
-                par(k_alpha, f"endpoint.{name}_k_alpha", "1/s", f"{who}: k_alpha"),
-                par(k_beta, f"endpoint.{name}_k_beta", "1/s", f"{who}: k_beta"),
+                par(k_rho, f"endpoint.{name}_k_rho", "1/s", f"{who}: k_rho", gains[0]),
+                par(k_alpha, f"endpoint.{name}_k_alpha", "1/s", "K_alpha", gains[1]),
+                par(k_beta, f"endpoint.{name}_k_beta", "1/s", "K_beta", gains[2], _NEGATIVE),
             ),
             reverse_when_behind=True,
             equations="Eq. (10); Section VII, problem 2",
         )
 
     return (
-        textbook("siegwart", "the book's gains", "Siegwart and Nourbakhsh, sec. 3.6"),
         textbook(
-            "corke", "Corke's gains", "P. Corke, Robotics, Vision and Control, 'drive to a pose'"
+            "siegwart",
+            "Textbook polar law, the book's gains",
+            "Siegwart and Nourbakhsh, sec. 3.6",
+            (3.0, 8.0, -1.5),
+        ),
+        textbook(
+            "corke",
+            "The same law with Corke's gains",
+            "P. Corke, Robotics, Vision and Control, 'drive to a pose'",
+            (1.0, 5.0, -2.0),
         ),
         Controller(
             name="aicardi",
@@ -612,9 +624,17 @@ def _declare() -> tuple[Controller, ...]:
             s=u_a,
             features=(rho, alpha, th_a),
             parameters=(
-                par(gamma, "endpoint.aicardi_gamma", "1/s", "u = gamma e cos(alpha)"),
-                par(k_a, "endpoint.aicardi_k", "1/s", "bearing gain"),
-                par(h_a, "endpoint.aicardi_h", "", "weight of theta_A^2 in V"),
+                par(
+                    gamma,
+                    "endpoint.aicardi_gamma",
+                    "1/s",
+                    "Aicardi et al.: u = gamma e cos(alpha)",
+                    1.0,
+                ),
+                par(k_a, "endpoint.aicardi_k", "1/s", "Aicardi et al.: bearing gain k", 2.0),
+                par(
+                    h_a, "endpoint.aicardi_h", "", "Aicardi et al.: weight h of theta_A^2 in V", 1.0
+                ),
             ),
             lyapunov=(lam_a * rho**2 + alpha**2 + h_a * th_a**2) / 2,
             equations="Eq. (10); Section VII, problem 2",
@@ -628,14 +648,27 @@ def _declare() -> tuple[Controller, ...]:
             s=s_o,
             features=(e, alpha, sigma),
             parameters=(
-                par(k, "endpoint.ours_k", "1/s", "s = k p, the distance's rate"),
-                par(lam, "endpoint.ours_lambda", "1/s", "the bearing's rate"),
-                par(k_theta, "endpoint.ours_k_theta", "1/s", "the spin's heading gain"),
+                par(k, "endpoint.ours_k", "1/s", "Ours: s = k p, the distance's rate", 2.0),
+                par(
+                    lam,
+                    "endpoint.ours_lambda",
+                    "1/s",
+                    "Ours: the bearing's rate",
+                    2.5,
+                ),
+                par(k_theta, "endpoint.ours_k_theta", "1/s", "Ours: the spin's heading gain", 4.0),
             ),
             hybrid="approach_spin",
             spin=ours_spin(),
             engine_parameters=(
-                par(sp.Symbol("park_radius"), "endpoint.park_radius", "m", "spin within it"),
+                par(
+                    sp.Symbol("park_radius"),
+                    "endpoint.park_radius",
+                    "m",
+                    "Ours: spin in place once E is this close",
+                    0.006,
+                    (1e-9, 1e6),
+                ),
             ),
             equations="Eqs. (1), (10); Section VII, problem 2",
         ),
