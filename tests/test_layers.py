@@ -16,10 +16,28 @@ PACKAGE = Path(__file__).resolve().parent.parent / "linetrack_analysis"
 ALLOWED = {
     "symbolic": set(),
     "paper": {"symbolic"},
-    "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits"},
-    "robustness": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
-    "direction": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
-    "endpoint": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits"},
+    "numeric": {"symbolic", "defaults", "records", "files", "inputs", "limits", "keys"},
+    "robustness": {
+        "symbolic",
+        "numeric",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+        "keys",
+    },
+    "direction": {
+        "symbolic",
+        "numeric",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+        "keys",
+    },
+    "endpoint": {"symbolic", "numeric", "defaults", "records", "files", "inputs", "limits", "keys"},
     "robot": {
         "symbolic",
         "numeric",
@@ -29,6 +47,7 @@ ALLOWED = {
         "files",
         "inputs",
         "limits",
+        "keys",
     },
     # the bridges to Corke's toolboxes: any controller of the toolkit as an RTB driver
     "toolboxes": {
@@ -43,6 +62,7 @@ ALLOWED = {
         "files",
         "inputs",
         "limits",
+        "keys",
     },
     "publish": {
         "symbolic",
@@ -55,9 +75,10 @@ ALLOWED = {
         "records",
         "files",
         "inputs",
+        "keys",
     },
 }
-TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits"}  # standard library only
+TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits", "keys"}  # standard library only
 
 
 def _package_imports(source: str, tier: str | None) -> set[str]:
@@ -89,6 +110,8 @@ def test_each_tier_imports_only_from_the_tiers_before_it(tier):
 
 
 def test_the_shared_top_level_modules_use_the_standard_library_only():
+    """Each imports the standard library and the other top-level modules only (``keys`` reads
+    the controller registry by name, lazily, when a table of gains is first asked for)."""
     for name in TOP_LEVEL:
         tree = ast.parse((PACKAGE / f"{name}.py").read_text(encoding="utf-8"))
         for node in ast.walk(tree):
@@ -96,9 +119,14 @@ def test_the_shared_top_level_modules_use_the_standard_library_only():
                 mods = (
                     [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module]
                 )
+                sibling = isinstance(node, ast.ImportFrom) and node.level == 1
                 for mod in mods:
                     root = (mod or "").split(".")[0]
-                    assert root in sys.stdlib_module_names or root == "__future__", (name, mod)
+                    assert (
+                        root in sys.stdlib_module_names
+                        or root == "__future__"
+                        or (sibling and root in TOP_LEVEL)
+                    ), (name, mod)
 
 
 def test_the_layer_check_would_catch_an_upward_import():
@@ -198,3 +226,46 @@ def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "[2, 2] []"
+
+
+def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
+    """Grids (the packaged one, a mistyped key) and robustness configs (valid and not) are read
+    and validated by :mod:`.numeric.grid` and :mod:`.robustness.config` without casadi,
+    python-control, scipy, matplotlib or numba."""
+    bad_grid = tmp_path / "bad_grid.toml"
+    bad_grid.write_text("[K1]\nvalues = [0.1]\n[limits]\nomega_maxx = 1.0\n")
+    bad_config = tmp_path / "bad_config.toml"
+    bad_config.write_text("frame_rat = 30.0\n")
+    code = textwrap.dedent(
+        f"""
+        import importlib.abc, sys
+        BLOCKED = {{"casadi", "control", "scipy", "matplotlib", "numba"}}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError(f"blocked: {{name}}")
+                return None
+        sys.meta_path.insert(0, Block())
+        from linetrack_analysis.inputs import load_toml
+        from linetrack_analysis.numeric.grid import GridError, default_grid, load_grid
+        from linetrack_analysis.robustness.config import RobustnessError, config_from_dict
+        default_grid()
+        refused = 0
+        try:
+            load_grid({str(bad_grid)!r})
+        except GridError:
+            refused += 1
+        config_from_dict({{"frame_rate": 60, "kappa": [0.1, 10, 5]}})
+        try:
+            config_from_dict(load_toml({str(bad_config)!r}, "--config"))
+        except RobustnessError:
+            refused += 1
+        loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
+        print(refused, sorted(loaded))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "2 []"
