@@ -129,3 +129,49 @@ def test_version_and_every_subcommand_has_a_description_and_an_example(capsys):
             main([name, "--help"])
         text = capsys.readouterr().out
         assert "example:" in text and f"linetrack {name}" in text, name
+
+
+@pytest.mark.parametrize("command", ["direction", "endpoint"])
+@pytest.mark.parametrize("value", ["nonsense", "local:0", "tcp://127.0.0.1:9"])
+def test_a_bad_scheduler_on_a_map_is_refused_before_anything_is_read(
+    tmp_path, capsys, monkeypatch, command, value
+):
+    """``--scheduler`` on the Section VII maps is checked as on ``sweep``: first, exit 2."""
+    from linetrack_analysis.numeric import scenario
+
+    def never(*args, **kwargs):
+        raise AssertionError("the scenario was read before the scheduler was checked")
+
+    monkeypatch.setattr(scenario, "load_scenario", never)
+    out = tmp_path / "never"
+    assert main([command, "--scheduler", value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"--scheduler = {value!r}" in err and err.startswith("linetrack: error: ")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("command", "module", "run"),
+    [("direction", "direction", "run_direction"), ("endpoint", "endpoint", "run_endpoint")],
+)
+@pytest.mark.parametrize("scheduler", [None, "local:2"])
+def test_the_maps_get_the_scheduler_only_when_one_is_given(
+    tmp_path, capsys, monkeypatch, command, module, run, scheduler
+):
+    """The maps engine is called with ``scheduler=`` only when ``--scheduler`` is given."""
+    import importlib
+
+    study = importlib.import_module(f"linetrack_analysis.{module}.study")
+    error = study.DirectionError if module == "direction" else study.EndpointError
+    calls = []
+
+    def fake(scenario, **kwargs):
+        calls.append(kwargs)
+        raise error("stopped by the test")
+
+    monkeypatch.setattr(study, run, fake)
+    argv = [command, "--out", str(tmp_path / "o")]
+    assert main(argv + ([] if scheduler is None else ["--scheduler", scheduler])) == 2
+    assert "scenario: stopped by the test" in capsys.readouterr().err
+    assert len(calls) == 1 and callable(calls[0].pop("progress"))
+    assert calls[0] == ({} if scheduler is None else {"scheduler": scheduler})

@@ -56,6 +56,23 @@ ALLOWED = {
         "files",
         "inputs",
     },
+    # the command line's commands: anything of the package but the parser made from them
+    "commands": {
+        "symbolic",
+        "paper",
+        "numeric",
+        "robustness",
+        "direction",
+        "endpoint",
+        "robot",
+        "toolboxes",
+        "publish",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+    },
 }
 TOP_LEVEL = {"defaults", "records", "files", "inputs", "limits"}  # standard library only
 
@@ -157,7 +174,8 @@ def test_a_blocked_import_is_really_blocked():
 def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
     """Loading and validating scenarios (the paper's, every packaged one, a mistyped key) and
     refusing a bad file on the command line import neither casadi, python-control, scipy nor
-    matplotlib: the time-scale check uses the closed forms of :mod:`.linear_forms`."""
+    matplotlib: the time-scale check uses the closed forms of :mod:`.linear_forms`. Every command
+    that reads ``--scenario`` refuses the bad file before it imports its numeric stack."""
     bad = tmp_path / "bad.toml"
     bad.write_text("[camera]\nff = 1.0\n")
     code = textwrap.dedent(
@@ -185,9 +203,10 @@ def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
         else:
             raise SystemExit("the mistyped key was accepted")
         from linetrack_analysis.cli import main
-        statuses = [
-            main([cmd, "--scenario", {str(bad)!r}, *extra])
-            for cmd, extra in [("simulate", ["--out", {str(tmp_path / "o")!r}]), ("linearize", [])]
+        commands = ["simulate", "sweep", "robustness", "design", "codegen", "direction", "endpoint"]
+        statuses = [main(["linearize", "--scenario", {str(bad)!r}])] + [
+            main([cmd, "--scenario", {str(bad)!r}, "--out", {str(tmp_path / "o")!r}])
+            for cmd in commands
         ]
         loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
         print(statuses, sorted(loaded))
@@ -197,4 +216,4 @@ def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.strip() == "[2, 2] []"
+    assert proc.stdout.strip() == "[2, 2, 2, 2, 2, 2, 2, 2] []"

@@ -1,9 +1,9 @@
 """The paper's sweep and robustness study, computed once per ``make report`` and shared.
 
-``linetrack report`` runs the default sweep and the robustness study once,
-writes them to ``reports/``, and stores the results for the chapters it then
-executes (the folder named by :data:`ENV`, a private temporary folder of that
-run). A chapter asks :func:`paper_sweep` or :func:`paper_robustness`: in a
+``linetrack report`` (:func:`.pipeline.build_report`) runs the default sweep and
+the robustness study once, writes them to ``reports/``, and stores the results
+for the chapters it then executes (:func:`handed_over`: the folder named by
+:data:`ENV`, a private temporary folder of that run). A chapter asks :func:`paper_sweep` or :func:`paper_robustness`: in a
 report run it gets the stored result, anywhere else (JupyterLab) it computes it.
 
 It implements no equation of the paper.
@@ -11,8 +11,11 @@ It implements no equation of the paper.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +25,7 @@ __all__ = [
     "direction_study",
     "endpoint_scenario",
     "endpoint_study",
+    "handed_over",
     "paper_robustness",
     "paper_sweep",
     "store",
@@ -83,6 +87,50 @@ def store(
         if value is not None:
             with (folder / f"{name}.pickle").open("wb") as fh:
                 pickle.dump(value, fh)
+
+
+@contextlib.contextmanager
+def handed_over(
+    *,
+    sweep: Any = None,
+    robustness: Any = None,
+    direction: Any = None,
+    endpoint: Any = None,
+) -> Iterator[Path]:
+    """Stored results (:func:`store`), with :data:`ENV` naming them, while the block runs (no equation).
+
+    The folder is a private temporary one, removed afterwards; :data:`ENV` gets its previous
+    value back (or none), however the block ends.
+
+    Parameters
+    ----------
+    sweep : SweepResult, optional
+        The default sweep.
+    robustness : RobustnessReport, optional
+        The robustness studies.
+    direction : DirectionStudy, optional
+        The directed-line study of the packaged ``direction.toml``.
+    endpoint : EndpointStudy, optional
+        The end-point study of the packaged ``endpoint.toml``.
+
+    Yields
+    ------
+    pathlib.Path
+        The folder.
+    """
+    with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
+        store(
+            Path(stored), sweep=sweep, robustness=robustness, direction=direction, endpoint=endpoint
+        )
+        previous = os.environ.get(ENV)
+        os.environ[ENV] = stored
+        try:
+            yield Path(stored)
+        finally:
+            if previous is None:
+                os.environ.pop(ENV, None)
+            else:
+                os.environ[ENV] = previous
 
 
 def paper_sweep():

@@ -1,0 +1,128 @@
+"""``linetrack robustness``: the paper's robustness claim, tested effect by effect.
+
+It presents :mod:`..robustness` and computes no equation itself (no equation).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .base import (
+    SCENARIO,
+    Argument,
+    Command,
+    InputError,
+    Result,
+    json_flag,
+    load_scenario,
+    out,
+    out_dir,
+    register,
+)
+
+__all__ = ["Robustness", "RobustnessRun"]
+
+
+@dataclass
+class RobustnessRun(Result):
+    """The robustness studies, their ``robustness.json`` and figures (no equation)."""
+
+    report: Any
+    out: Path
+
+    def write(self) -> list[Path]:
+        """Write ``robustness.json`` and the figures (no equation).
+
+        Returns
+        -------
+        list of pathlib.Path
+            The files written.
+        """
+        from ..publish.outputs import write_robustness
+
+        return write_robustness(self.report, self.out)
+
+    def to_json(self, paths):
+        """Every study's results (no equation).
+
+        Parameters
+        ----------
+        paths : list of pathlib.Path
+            Unused.
+
+        Returns
+        -------
+        RobustnessReport
+            Printed as JSON.
+        """
+        return self.report
+
+    def lines(self) -> Iterator[str]:
+        """The table of margins, one effect a line (no equation).
+
+        Yields
+        ------
+        str
+            One line each.
+        """
+        for row in self.report.table:
+            yield f"{row.effect:<38} {row.margin}"
+
+
+@register
+class Robustness(Command):
+    """``linetrack robustness [--scenario FILE] [--config FILE] [--out DIR] [--json]``."""
+
+    name = "robustness"
+    order = 50
+    help = "test the robustness claim"
+    description = (
+        "Test the paper's robustness claim effect by effect: calibration, mounting, noise, "
+        "sampling and delay, saturation, a loop closed on rendered images."
+    )
+    example = "linetrack robustness --config settings.toml --json"
+    arguments = (
+        SCENARIO,
+        out("reports/robustness"),
+        json_flag("print the results as JSON"),
+        Argument(
+            ("--config",), {"metavar": "FILE", "help": "robustness settings TOML (see README)"}
+        ),
+    )
+
+    def run(self, args: argparse.Namespace) -> RobustnessRun:
+        """Run every robustness study (Eqs. 6, 10-16 perturbed) with the settings of ``--config``.
+
+        Parameters
+        ----------
+        args : argparse.Namespace
+            The parsed arguments.
+
+        Returns
+        -------
+        RobustnessRun
+            The studies and the output folder.
+        """
+        from ..inputs import InputFileError, load_toml
+
+        scenario = load_scenario(args.scenario)
+        data = {}
+        if args.config:
+            try:
+                data = load_toml(args.config, "--config")
+            except InputFileError as exc:
+                raise InputError(f"robustness config: {exc}") from None
+        from ..publish.progress import run_robustness
+        from ..robustness import RobustnessError, config, config_from_dict
+
+        try:
+            cfg = config_from_dict(data)
+            config.check_size(scenario, cfg)
+        except RobustnessError as exc:
+            raise InputError(f"robustness config: {exc}") from None
+        folder = out_dir(args.out)
+        return RobustnessRun(run_robustness(scenario, cfg), folder)

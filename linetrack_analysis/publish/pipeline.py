@@ -1,0 +1,109 @@
+"""The report pipeline of ``linetrack report`` and ``make report``: every study of the paper, once.
+
+:func:`build_report` writes, into one folder, the verification of Eqs. (1)-(16), the
+linearisation, the simulation and the default sweep of the paper's scenario, the robustness
+studies, and the two Section VII studies of their packaged scenarios; then (unless told not to)
+it executes the notebooks on those very results, handed over by :func:`.results.handed_over`
+(the chapters read them through :mod:`.results` instead of computing them again), and builds
+their PDFs and ``linetrack-report.pdf``.
+
+It implements no equation of the paper; each study is its own module's.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["ReportRun", "build_report"]
+
+
+@dataclass
+class ReportRun:
+    """What :func:`build_report` wrote, and why the chapters failed if they did (no equation)."""
+
+    #: The files written, in order.
+    paths: list[Path] = field(default_factory=list)
+    #: None, or the chapters' failure (the previous PDFs are then left in place).
+    failed: str | None = None
+
+
+def _notice(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def build_report(
+    out: Path, *, notebooks: bool = True, notice: Callable[[str], None] = _notice
+) -> ReportRun:
+    """Run and write every study of the paper into ``out``, then the chapters (no equation).
+
+    Parameters
+    ----------
+    out : pathlib.Path
+        The report folder, checked for writing by the caller: ``verification.md`` and ``.json``
+        and ``linearization.json`` in it, and ``simulation/``, ``sweep/``, ``robustness/``,
+        ``direction/``, ``endpoint/``; the notebooks' PDFs and ``linetrack-report.pdf``.
+    notebooks : bool
+        Execute the notebooks and build the PDFs (``False``: the studies' files only).
+    notice : callable
+        ``notice(message)``, told as each long study starts (default: a line on stderr).
+
+    Returns
+    -------
+    ReportRun
+        The files written, and the chapters' failure if they failed.
+    """
+    from ..direction.study import run_direction
+    from ..direction.study import verdicts as direction_verdicts
+    from ..endpoint.study import run_endpoint
+    from ..endpoint.study import verdicts as endpoint_verdicts
+    from ..numeric import sweep
+    from ..numeric.linearization import linearize
+    from ..numeric.scenario import paper_scenario
+    from ..numeric.simulation import simulate
+    from ..paper.verification import verify
+    from ..robustness import RobustnessConfig
+    from ..robustness.report import verdicts as robustness_verdicts
+    from . import outputs, results
+    from .progress import run_map, run_robustness
+    from .report import write_verification
+
+    ver = verify()
+    paths = write_verification(out, ver)
+    scenario = paper_scenario()
+    lin = linearize(scenario)
+    paths += outputs.write_set(out, {"linearization.json": lin.to_json()})
+    paths += outputs.write_simulation(simulate(scenario), out / "simulation")
+    notice("report: sweeping the default grid")
+    swept = sweep.run_sweep(sweep.default_grid(), scenario)
+    paths += outputs.write_sweep(swept, out / "sweep")
+    notice("report: the robustness studies")
+    rob = run_robustness(scenario, RobustnessConfig())
+    paths += outputs.write_robustness(rob, out / "robustness")
+    notice("report: the directed-line study (Section VII)")
+    dirstudy = run_map(run_direction, results.direction_scenario(), "direction maps")
+    paths += outputs.write_direction(dirstudy, out / "direction")
+    notice("report: the end-point study (Section VII)")
+    epstudy = run_map(run_endpoint, results.endpoint_scenario(), "end-point maps")
+    paths += outputs.write_endpoint(epstudy, out / "endpoint")
+    if not notebooks:
+        return ReportRun(paths)
+    from .notebooks import NotebookFailed, build_reports
+
+    facts = {
+        "verification": ver.to_json(),
+        "linearization": lin.to_json(),
+        "sweep": swept.summary().to_json(),
+        "robustness_verdicts": robustness_verdicts(rob),
+        "direction_verdicts": direction_verdicts(dirstudy),
+        "endpoint_verdicts": endpoint_verdicts(epstudy),
+        "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
+    }
+    with results.handed_over(sweep=swept, robustness=rob, direction=dirstudy, endpoint=epstudy):
+        try:
+            paths += build_reports(out, facts)
+        except (NotebookFailed, RuntimeError) as exc:
+            return ReportRun(paths, failed=str(exc))
+    return ReportRun(paths)
