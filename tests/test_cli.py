@@ -175,18 +175,3 @@ def test_the_maps_get_the_scheduler_only_when_one_is_given(
     assert "scenario: stopped by the test" in capsys.readouterr().err
     assert len(calls) == 1 and callable(calls[0].pop("progress"))
     assert calls[0] == ({} if scheduler is None else {"scheduler": scheduler})
-
-
-def test_a_maps_engine_without_dask_refuses_a_scheduler(tmp_path, capsys, monkeypatch):
-    """An engine that runs in this process only gets no ``scheduler=``: a clear exit 2 instead."""
-    from linetrack_analysis.direction import study
-
-    def in_process(scenario, *, progress=None):
-        raise AssertionError("run with a scheduler it cannot take")
-
-    monkeypatch.setattr(study, "run_direction", in_process)
-    out = tmp_path / "o"
-    assert main(["direction", "--scheduler", "local:2", "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert "--scheduler = 'local:2'" in err and "do not run on Dask" in err
-    assert not out.exists()

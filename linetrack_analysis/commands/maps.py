@@ -49,8 +49,7 @@ def run_map(kind: str, scenario: Any, scheduler: str | None = None) -> Any:
     Raises
     ------
     InputError
-        The scenario does not suit the study, or the scheduler cannot be reached (or the
-        maps engine runs in this process only).
+        The scenario does not suit the study, or the scheduler cannot be reached.
     """
     from ..numeric.chunks import SchedulerError
     from ..publish.progress import run_map as with_progress
@@ -65,24 +64,12 @@ def run_map(kind: str, scenario: Any, scheduler: str | None = None) -> Any:
         from ..endpoint.study import run_endpoint as run
 
         desc = "end-point maps"
-    if scheduler is not None and not _takes_scheduler(run):
-        raise InputError(
-            f"--scheduler = {scheduler!r}: the {desc} do not run on Dask in this version"
-        )
     try:
         return with_progress(run, scenario, desc, scheduler)
     except error as exc:
         raise InputError(f"scenario: {exc}") from None
     except SchedulerError as exc:
         raise InputError(str(exc)) from None
-
-
-def _takes_scheduler(run: Callable[..., Any]) -> bool:
-    """Whether the maps engine takes ``scheduler=`` (the shared engine does)."""
-    import inspect
-
-    params = inspect.signature(run).parameters.values()
-    return any(p.name == "scheduler" or p.kind is p.VAR_KEYWORD for p in params)
 
 
 def _scenario(path: str | None, packaged: Callable[[], Any]):
