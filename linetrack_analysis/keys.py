@@ -618,24 +618,30 @@ def _controller_keys(table: str) -> tuple[Key, ...]:
     return tuple(out.values())
 
 
-def declared(file: str | None = None) -> tuple[Key, ...]:
+def declared(file: str | None = None, *, laws: bool = True) -> tuple[Key, ...]:
     """Every declared key, or those of one file kind, in the order of the reference (no equation).
 
     Parameters
     ----------
     file : str, optional
         ``scenario``, ``grid`` or ``config``.
+    laws : bool
+        With the gains of ``[direction]`` and ``[endpoint]``, read from the built-in laws'
+        declarations (which imports sympy and the laws); without them, the standard library
+        only (what a file's other tables need, to be checked at once).
 
     Returns
     -------
     tuple of Key
         The keys.
     """
-    if "all" not in _CACHE:
+    cache = "all" if laws else "static"
+    if cache not in _CACHE:
         study = {"direction": _DIRECTION_STUDY, "endpoint": _ENDPOINT_STUDY}
-        dynamic = tuple(k for t in CONTROLLER_TABLES for k in (*_controller_keys(t), *study[t]))
-        _CACHE["all"] = (*_SCENARIO, *_OPTIONAL, *dynamic, *_GRID, *_CONFIG)
-    keys_ = _CACHE["all"]
+        gains = _controller_keys if laws else (lambda _table: ())
+        dynamic = tuple(k for t in CONTROLLER_TABLES for k in (*gains(t), *study[t]))
+        _CACHE[cache] = (*_SCENARIO, *_OPTIONAL, *dynamic, *_GRID, *_CONFIG)
+    keys_ = _CACHE[cache]
     if file is None:
         return keys_
     if file not in FILES:
@@ -643,13 +649,15 @@ def declared(file: str | None = None) -> tuple[Key, ...]:
     return tuple(k for k in keys_ if k.file == file)
 
 
-def tables(file: str) -> dict[str, dict[str, Key]]:
+def tables(file: str, *, laws: bool = True) -> dict[str, dict[str, Key]]:
     """``table -> name -> Key`` of one file kind (no equation).
 
     Parameters
     ----------
     file : str
         ``scenario``, ``grid`` or ``config``.
+    laws : bool
+        As :func:`declared`.
 
     Returns
     -------
@@ -657,7 +665,7 @@ def tables(file: str) -> dict[str, dict[str, Key]]:
         The tables in declaration order (``""``: the top-level keys).
     """
     out: dict[str, dict[str, Key]] = {}
-    for k in declared(file):
+    for k in declared(file, laws=laws):
         out.setdefault(k.table, {})[k.name] = k
     return out
 
@@ -719,8 +727,13 @@ def default_entries() -> dict[str, Any]:
     return {k.default_key: k.default for k in _STATIC if k.default_key}
 
 
-def ranges() -> dict[str, tuple[float, float]]:
+def ranges(*, laws: bool = True) -> dict[str, tuple[float, float]]:
     """``range key -> (min, max)`` of every declared key with a range (no equation).
+
+    Parameters
+    ----------
+    laws : bool
+        As :func:`declared`.
 
     Returns
     -------
@@ -733,7 +746,7 @@ def ranges() -> dict[str, tuple[float, float]]:
         When two keys sharing a range name declare different ranges.
     """
     out: dict[str, tuple[float, float]] = {}
-    for k in declared():
+    for k in declared(laws=laws):
         if k.range is None:
             continue
         name = k.range_name

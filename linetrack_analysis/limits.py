@@ -31,6 +31,7 @@ class _Ranges(Mapping):
 
     def __init__(self) -> None:
         self._table: dict[str, tuple[float, float]] | None = None
+        self._static: dict[str, tuple[float, float]] | None = None
 
     def _get(self) -> dict[str, tuple[float, float]]:
         if self._table is None:
@@ -40,6 +41,12 @@ class _Ranges(Mapping):
         return self._table
 
     def __getitem__(self, key: str) -> tuple[float, float]:
+        if self._static is None:  # every key but the laws' gains, without importing the laws
+            from .keys import ranges
+
+            self._static = ranges(laws=False)
+        if key in self._static:
+            return self._static[key]
         return self._get()[key]
 
     def __iter__(self) -> Iterator[str]:

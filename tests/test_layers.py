@@ -288,3 +288,39 @@ def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "2 []"
+
+
+def test_a_mistyped_key_is_refused_before_sympy_and_the_laws_are_imported(tmp_path):
+    """A scenario with a mistyped key outside ``[direction]``/``[endpoint]`` is refused, on the
+    command line too, without importing sympy (the laws' declarations, whose parameters are
+    those tables' gains): in a fraction of a second."""
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[camera]\nff = 1.0\n")
+    code = textwrap.dedent(
+        f"""
+        import importlib.abc, sys
+        BLOCKED = {{"sympy", "casadi", "control", "scipy", "matplotlib", "numba"}}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError(f"blocked: {{name}}")
+                return None
+        sys.meta_path.insert(0, Block())
+        from linetrack_analysis.numeric.scenario import ScenarioError, load_scenario
+        try:
+            load_scenario({str(bad)!r})
+        except ScenarioError as exc:
+            assert "camera.ff" in str(exc), exc
+        else:
+            raise SystemExit("the mistyped key was accepted")
+        from linetrack_analysis.cli import main
+        status = main(["simulate", "--scenario", {str(bad)!r}, "--out", {str(tmp_path / "o")!r}])
+        loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
+        print(status, sorted(loaded))
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "2 []"

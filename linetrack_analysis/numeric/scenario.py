@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, make_dataclass
+from functools import cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -35,13 +37,13 @@ from ..keys import tables as key_tables
 from ..limits import RANGES
 
 __all__ = [
-    "DIRECTION_DEFAULTS",
-    "ENDPOINT_DEFAULTS",
+    "DIRECTION_DEFAULTS",  # noqa: F822 (built on first use: __getattr__)
+    "ENDPOINT_DEFAULTS",  # noqa: F822 (built on first use: __getattr__)
     "OPTIONAL_SCHEMA",
     "SCHEMA",
     "DesignTargets",
-    "DirectionSettings",
-    "EndpointSettings",
+    "DirectionSettings",  # noqa: F822 (built on first use: __getattr__)
+    "EndpointSettings",  # noqa: F822 (built on first use: __getattr__)
     "Limits",
     "Scenario",
     "ScenarioError",
@@ -62,7 +64,35 @@ class ScenarioWarning(UserWarning):
 
 
 _CORE = ("", "camera", "robot", "gains", "initial", "line", "simulation")
-_SCENARIO_KEYS = key_tables("scenario")
+
+
+class _KeyTables(Mapping):
+    """``table -> name -> Key`` of a scenario file; the laws' gains read when first asked for.
+
+    The ``[direction]`` and ``[endpoint]`` gains are the built-in laws' parameter declarations
+    (sympy and the laws): a file with a mistyped key elsewhere is refused before they are read.
+    """
+
+    def __init__(self) -> None:
+        self._static = key_tables("scenario", laws=False)
+        self._full: dict | None = None
+
+    def __getitem__(self, table: str) -> dict:
+        if table in _LAW_TABLES:
+            if self._full is None:
+                self._full = key_tables("scenario")
+            return self._full[table]
+        return self._static[table]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._static)
+
+    def __len__(self) -> int:
+        return len(self._static)
+
+
+_LAW_TABLES = ("direction", "endpoint")
+_SCENARIO_KEYS = _KeyTables()
 
 #: ``table -> key -> (kind, unit, doc)`` of the core tables, every key with the paper's value
 #: (a view of the declarations of :mod:`..keys`).
@@ -71,21 +101,68 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
 }
 _MAX_SAMPLES = 2_000_000
 
+
 #: Optional tables: a camera as its datasheet describes it, the targets of ``linetrack design``,
 #: the limits and the Section VII studies' settings (a view of the declarations of :mod:`..keys`;
 #: the gains of ``[direction]`` and ``[endpoint]`` are the built-in laws' parameters). Left out,
 #: a scenario is the paper's idealised camera (``camera.f`` on the image plane).
-OPTIONAL_SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
-    t: {n: (k.kind, k.unit, k.doc) for n, k in keys_.items()}
-    for t, keys_ in _SCENARIO_KEYS.items()
-    if t not in _CORE
-}
+class _OptionalSchema(Mapping):
+    """The optional tables' ``name -> (kind, unit, doc)``, each built when first asked for."""
 
-#: The values of ``[endpoint]`` that a scenario leaves out (``linetrack endpoint``).
-ENDPOINT_DEFAULTS: dict[str, float | int] = declared_defaults("scenario", "endpoint")
+    def __init__(self) -> None:
+        self._tables: dict[str, dict[str, tuple[str, str, str]]] = {}
 
-#: The values of ``[direction]`` that a scenario leaves out (``linetrack direction``).
-DIRECTION_DEFAULTS: dict[str, float | int] = declared_defaults("scenario", "direction")
+    def __getitem__(self, table: str) -> dict[str, tuple[str, str, str]]:
+        if table in _CORE or table not in _SCENARIO_KEYS:
+            raise KeyError(table)
+        if table not in self._tables:
+            declared = _SCENARIO_KEYS[table]
+            self._tables[table] = {n: (k.kind, k.unit, k.doc) for n, k in declared.items()}
+        return self._tables[table]
+
+    def __iter__(self) -> Iterator[str]:
+        return (t for t in _SCENARIO_KEYS if t not in _CORE)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+OPTIONAL_SCHEMA: Mapping[str, dict[str, tuple[str, str, str]]] = _OptionalSchema()
+
+#: Built when first used (they need the laws' declarations): the values of ``[endpoint]`` and
+#: ``[direction]`` that a scenario leaves out, and the settings dataclasses of the two tables.
+_LAZY = ("ENDPOINT_DEFAULTS", "DIRECTION_DEFAULTS", "EndpointSettings", "DirectionSettings")
+
+
+@cache
+def _lazy(name: str) -> Any:
+    if name == "ENDPOINT_DEFAULTS":
+        return declared_defaults("scenario", "endpoint")
+    if name == "DIRECTION_DEFAULTS":
+        return declared_defaults("scenario", "direction")
+    if name == "EndpointSettings":
+        return _settings(
+            "endpoint",
+            "Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table).",
+        )
+    if name == "DirectionSettings":
+        return _settings(
+            "direction",
+            "Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table).",
+        )
+    raise AttributeError(name)
+
+
+def __getattr__(name: str) -> Any:
+    """The names of :data:`_LAZY`, built on first use (PEP 562)."""
+    if name in _LAZY:
+        return _lazy(name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _default_settings(table: str) -> Any:
+    cls = _lazy(f"{table.capitalize()}Settings")
+    return cls(**_lazy(f"{table.upper()}_DEFAULTS"))
 
 
 @dataclass(frozen=True)
@@ -205,16 +282,6 @@ def _settings(table: str, doc: str) -> type:
     return cls
 
 
-#: Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table), one field per key.
-EndpointSettings = _settings(
-    "endpoint", "Gains and study sizes of ``linetrack endpoint`` (the ``[endpoint]`` table)."
-)
-#: Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table), one field per key.
-DirectionSettings = _settings(
-    "direction", "Gains and study sizes of ``linetrack direction`` (the ``[direction]`` table)."
-)
-
-
 @dataclass(frozen=True)
 class Scenario:
     """A validated closed-loop scenario (all quantities in SI units).
@@ -273,8 +340,13 @@ class Scenario:
     sensor: Sensor | None = None
     design: DesignTargets | None = None
     limits: Limits | None = None
-    direction: DirectionSettings = DirectionSettings(**DIRECTION_DEFAULTS)  # noqa: RUF009 (frozen)
-    endpoint: EndpointSettings = EndpointSettings(**ENDPOINT_DEFAULTS)  # noqa: RUF009 (frozen)
+    direction: Any = None  # a DirectionSettings; left out, the defaults (__post_init__)
+    endpoint: Any = None  # an EndpointSettings
+
+    def __post_init__(self) -> None:
+        for table in _LAW_TABLES:  # left out: the declared defaults (built on first use)
+            if getattr(self, table) is None:
+                object.__setattr__(self, table, _default_settings(table))
 
     @property
     def params(self) -> dict[str, float]:
@@ -347,12 +419,12 @@ class Scenario:
             ),
             **(
                 {"endpoint": dict(vars(self.endpoint))}
-                if self.endpoint != EndpointSettings(**ENDPOINT_DEFAULTS)  # type: ignore[arg-type]
+                if self.endpoint != _default_settings("endpoint")
                 else {}
             ),
             **(
                 {"direction": dict(vars(self.direction))}
-                if self.direction != DirectionSettings(**DIRECTION_DEFAULTS)  # type: ignore[arg-type]
+                if self.direction != _default_settings("direction")
                 else {}
             ),
         }
@@ -542,8 +614,8 @@ def _limits(data: dict[str, Any]) -> Limits | None:
     )
 
 
-def _endpoint(data: dict[str, Any]) -> EndpointSettings:
-    v = {**ENDPOINT_DEFAULTS, **_optional("endpoint", data)}
+def _endpoint(data: dict[str, Any]) -> Any:
+    v = {**_lazy("ENDPOINT_DEFAULTS"), **_optional("endpoint", data)}
     if v["dt"] > v["horizon"]:
         raise ScenarioError(
             f"endpoint.dt = {v['dt']!r}: must be <= endpoint.horizon = {v['horizon']!r}"
@@ -557,11 +629,11 @@ def _endpoint(data: dict[str, Any]) -> EndpointSettings:
         raise ScenarioError(
             f"endpoint.dt = {v['dt']!r}: more than {_MAX_SAMPLES} steps over endpoint.horizon"
         )
-    return EndpointSettings(**v)
+    return _lazy("EndpointSettings")(**v)
 
 
-def _direction(data: dict[str, Any]) -> DirectionSettings:
-    v = {**DIRECTION_DEFAULTS, **_optional("direction", data)}
+def _direction(data: dict[str, Any]) -> Any:
+    v = {**_lazy("DIRECTION_DEFAULTS"), **_optional("direction", data)}
     if v["dt"] > v["horizon"]:
         raise ScenarioError(
             f"direction.dt = {v['dt']!r}: must be <= direction.horizon = {v['horizon']!r}"
@@ -575,7 +647,7 @@ def _direction(data: dict[str, Any]) -> DirectionSettings:
         raise ScenarioError(
             f"direction.dt = {v['dt']!r}: more than {_MAX_SAMPLES} steps over direction.horizon"
         )
-    return DirectionSettings(**v)
+    return _lazy("DirectionSettings")(**v)
 
 
 def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = None) -> Scenario:
@@ -607,8 +679,6 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
     sensor, focal_source = sensor_and_source or (None, "")
     design = _design(data)
     limits = _limits(data)
-    direction = _direction(data)
-    endpoint = _endpoint(data)
     if sensor is not None:
         camera = data.get("camera")
         if camera is not None and not isinstance(camera, dict):  # merged into below: a table
@@ -644,6 +714,10 @@ def scenario_from_dict(data: dict[str, Any], *, base: dict[str, Any] | None = No
         raise ScenarioError(
             f"simulation.settle_fraction = {v['simulation.settle_fraction']!r}: must be in (0, 1)"
         )
+    # the Section VII tables last: their gains are the laws' declarations (sympy), which a file
+    # with a mistyped key elsewhere is refused without
+    direction = _direction(data)
+    endpoint = _endpoint(data)
     scenario = Scenario(
         name=v["name"],
         description=v["description"],
