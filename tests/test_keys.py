@@ -153,3 +153,31 @@ def test_importing_the_declarations_needs_the_standard_library_only():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("first", ["directed", "endpoint", "lyapunov"])
+def test_the_gains_are_keys_whichever_module_is_imported_first(first):
+    """Importing a kind's declaring module first (as a notebook does) leaves its built-in laws
+    the scenario keys of their tables: the built-ins are marked as registered, not snapshotted
+    while that module is still being imported."""
+    import subprocess
+    import sys
+
+    code = (
+        f"from linetrack_analysis.symbolic import {first}\n"
+        "import dataclasses\n"
+        "from linetrack_analysis.numeric import scenario\n"
+        "from linetrack_analysis.symbolic import controllers\n"
+        "names = {f.name for f in dataclasses.fields(scenario.DirectionSettings)}\n"
+        "names |= {f.name for f in dataclasses.fields(scenario.EndpointSettings)}\n"
+        "keys = {p.key.partition('.')[2] for k in ('directed', 'endpoint')\n"
+        "        for c in controllers.builtins(k) for p in (*c.parameters, *c.engine_parameters)\n"
+        "        if p.key.partition('.')[0] in ('direction', 'endpoint')}\n"
+        "print(len(keys), sorted(keys - names))\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    count, missing = proc.stdout.strip().split(" ", 1)
+    assert int(count) > 10 and missing == "[]"

@@ -267,14 +267,16 @@ class Controller:
 
 _REGISTRY: dict[str, dict[str, Controller]] = {kind: {} for kind in KINDS}
 _LOADED: set[str] = set()
-_BUILTINS: dict[str, tuple[Controller, ...]] = {}
+#: The built-in laws of each kind: those its declaring module registers with ``builtin=True``
+#: (wherever the import of that module starts: a snapshot taken after ``import_module`` would be
+#: empty when the module itself is being imported first).
+_BUILTINS: dict[str, list[Controller]] = {kind: [] for kind in KINDS}
 
 
 def _load_builtins(kind: str) -> None:
     if kind not in _LOADED:
         _LOADED.add(kind)
         import_module(KINDS[kind][1])  # declares and registers the kind's built-in laws
-        _BUILTINS[kind] = tuple(_REGISTRY[kind].values())
 
 
 def builtins(kind: str) -> tuple[Controller, ...]:
@@ -301,10 +303,10 @@ def builtins(kind: str) -> tuple[Controller, ...]:
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r}: not one of {list(KINDS)}")
     _load_builtins(kind)
-    return _BUILTINS[kind]
+    return tuple(_BUILTINS[kind])
 
 
-def register(controller: Controller, *, replace: bool = False) -> Controller:
+def register(controller: Controller, *, replace: bool = False, builtin: bool = False) -> Controller:
     """Add a law to the registry of its kind (no equation of its own: the law's).
 
     Parameters
@@ -313,6 +315,9 @@ def register(controller: Controller, *, replace: bool = False) -> Controller:
         The declaration.
     replace : bool
         Replace a law of the same kind and name (else that is an error).
+    builtin : bool
+        One of the kind's built-in laws (only its declaring module, :data:`KINDS`, says so):
+        its parameters are scenario keys (:func:`builtins`).
 
     Returns
     -------
@@ -331,6 +336,8 @@ def register(controller: Controller, *, replace: bool = False) -> Controller:
             f"controller {controller.name!r}: a {controller.kind} law of that name is registered"
         )
     table[controller.name] = controller
+    if builtin:
+        _BUILTINS[controller.kind].append(controller)
     return controller
 
 

@@ -673,4 +673,4 @@ def _declare() -> tuple[Controller, ...]:
 
 
 for _c in _declare():
-    register(_c)
+    register(_c, builtin=True)

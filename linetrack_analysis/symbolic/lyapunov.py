@@ -330,4 +330,4 @@ def _declare() -> Controller:
 
 
 #: The paper's law, Eq. (14), as the registry holds it (``controllers.registered("line")[0]``).
-PAPER: Controller = register(_declare())
+PAPER: Controller = register(_declare(), builtin=True)
