@@ -35,9 +35,13 @@ from importlib import import_module
 
 import sympy as sp
 
+from .symbols import c1, c3, f, h, omega_max, s, theta, y
+
 __all__ = [
+    "FEATURES",
     "GAIN_RANGE",
     "KINDS",
+    "SCENARIO_SYMBOLS",
     "Controller",
     "Parameter",
     "Proof",
@@ -61,6 +65,39 @@ KINDS: dict[str, tuple[str, str]] = {
         "p, q, theta (the end point's image; Section VII, problem 2)",
         "linetrack_analysis.symbolic.endpoint",
     ),
+}
+#: The features a law of each kind may read, by kind: the line's and the directed line's, fixed
+#: and in the order of the compiled arguments; the end point's, the menu a law declares three
+#: from (``Controller.features``; ``rho`` and ``e`` are both the distance of E, ``theta_A``
+#: Aicardi's angle, ``sigma = sign(p)``: ``endpoint.laws``' ``_FEATURES``). A user's law
+#: (:mod:`..numeric.law_file`) may use these names and no others of its kind's features.
+FEATURES: dict[str, tuple[sp.Symbol, ...]] = {
+    "line": (c1, c3),
+    "directed": (y, theta),
+    "endpoint": (
+        sp.Symbol("rho", real=True),
+        sp.Symbol("e", positive=True),
+        sp.Symbol("alpha", real=True),
+        sp.Symbol("beta", real=True),
+        sp.Symbol("theta_A", real=True),
+        sp.Symbol("sigma", real=True),
+    ),
+}
+#: The scenario's symbols each kind's engine gives a law besides its features and parameters:
+#: the line's ``f, h, s`` (``numeric.linear_forms.LAW_SYMBOLS``), the directed line's slots
+#: (``direction.laws``' ``_SCENARIO_SYMBOLS``), none at the end point (its kernel slots only
+#: the law's parameters). A test checks these against the engines.
+SCENARIO_SYMBOLS: dict[str, tuple[sp.Symbol, ...]] = {
+    "line": (f, h, s),
+    "directed": (
+        s,
+        omega_max,
+        sp.Symbol("y_min", real=True),
+        sp.Symbol("y_max", real=True),
+        f,
+        h,
+    ),
+    "endpoint": (),
 }
 #: The accepted range of a positive gain, both ends included (``limits.RANGES``).
 GAIN_RANGE = (1e-9, 1e9)
