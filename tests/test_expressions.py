@@ -105,6 +105,10 @@ HOSTILE = [
     ("9" * 5000, "5000 characters"),
     ("(" * 500 + "c1" + ")" * 500, "((("),
     ("-" * 1500 + "c1", "---"),
+    ("-" * 1999 + "c1", "---"),
+    ("where(" + "not " * 400 + "c1 < 0, 1, 2)", "not"),
+    ("sin(" * 40 + "c1" + ")" * 40, "((("),
+    ("9" * 1999, "9999"),
     ("c1+" * 600 + "c1", "c1"),
     ("sin(c1, c3)", "sin(c1, c3)"),
     ("where(c1, 1)", "where(c1, 1)"),
@@ -371,7 +375,9 @@ def test_whitelisted_expressions_parse_and_agree_with_an_interpreter(text, point
         got = parse(text)
     except ExpressionError as exc:
         # only a constant sub-expression that is not a finite real may be refused
-        assert any(w in str(exc) for w in ("finite", "divides by zero", "nests deeper")), str(exc)
+        assert any(
+            w in str(exc) for w in ("finite", "divides by zero", "nests deeper", "nested deeper")
+        ), str(exc)
         return
     env = dict(zip(_VARS, point, strict=True))
     try:

@@ -5,10 +5,13 @@ from __future__ import annotations
 import builtins
 import copy
 import io
+import math
 from pathlib import Path
 
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from linetrack_analysis.inputs import InputFileError
 from linetrack_analysis.numeric.law_file import (
@@ -286,12 +289,66 @@ def test_controller_from_expressions_matches_the_file():
         controller_from_expressions("x", "line", "os.system", {})
     with pytest.raises(ControllerFileError, match="not a sympy expression"):
         controller_from_expressions("x", "line", sp.Lt(a, b), {})
+    for odd in (sp.Function("g")(a), sp.Derivative(sp.Function("g")(a), a), sp.gamma(a), sp.I * a):
+        with pytest.raises(ControllerFileError, match="whitelisted"):
+            controller_from_expressions("x", "line", odd, {})
+    where = sp.Piecewise((sp.Min(a, b), sp.And(a < 0, sp.Not(b > 1))), (sp.E * sp.pi, True))
+    assert controller_from_expressions("x", "line", where, {}).omega.free_symbols == {c1, c3}
     rho, alpha, sigma = sp.symbols("rho alpha sigma")
     ep = controller_from_expressions(
         "ep", "endpoint", sp.sin(alpha), {"k": 1.0}, s=sp.Symbol("k") * rho * sigma,
         features=["rho", "alpha", "sigma"],
     )  # fmt: skip
     assert ep.s.free_symbols == {endpoint.rho, endpoint.sigma, sp.Symbol("k", real=True)}
+
+
+def test_a_constant_law_is_a_law():
+    data = copy.deepcopy(base())
+    data["controller"]["omega"] = "0"
+    assert controller_from_dict(data).omega == 0
+    data["controller"]["omega"] = "K2*0.5"
+    assert controller_from_dict(data).omega == K2 * sp.Float(0.5)
+
+
+def test_an_endpoint_parameter_may_not_be_called_s():
+    data = {
+        "controller": {
+            "name": "ep",
+            "kind": "endpoint",
+            "features": ["rho", "alpha", "sigma"],
+            "s": "s*rho",
+            "omega": "sin(alpha)",
+            "parameters": {"s": 1.0},
+        }
+    }
+    with pytest.raises(
+        ControllerFileError, match=r"controller\.parameters\.s = 's': the law's output"
+    ):
+        controller_from_dict(data)
+
+
+_numbers = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10), st.booleans()
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(_numbers, _numbers, _numbers)
+def test_a_parameter_is_accepted_exactly_when_its_value_is_in_its_range(value, lo, hi):
+    data = copy.deepcopy(base())
+    data["controller"]["parameters"]["K3"] = {"value": value, "range": [lo, hi]}
+
+    def number(x):
+        return not isinstance(x, bool) and math.isfinite(x)
+
+    ok = number(value) and number(lo) and number(hi) and lo < hi and lo <= value <= hi
+    if ok:
+        par = controller_from_dict(data).parameters[1]
+        assert par.range == (lo, hi) and par.value == value
+    else:
+        with pytest.raises(ControllerFileError) as info:
+            controller_from_dict(data)
+        assert info.value.key.startswith("controller.parameters.K3")
 
 
 def test_a_parameter_without_range_is_a_positive_gain():
@@ -367,6 +424,8 @@ INVALID = [
     ((*P, "sin"), 1.0, "controller.parameters.sin", "function"),
     ((*P, "pi"), 1.0, "controller.parameters.pi", "constant"),
     ((*P, "lambda"), 1.0, "controller.parameters.lambda", "keyword"),
+    ((*P, "omega"), 1.0, "controller.parameters.omega", "output"),
+    ((*P, "__class__"), 1.0, "controller.parameters.__class__", "identifier"),
     ((*P, "_k"), 1.0, "controller.parameters._k", "identifier"),
     ((*P, "k-1"), 1.0, "controller.parameters.k-1", "identifier"),
     ((*P, "k" * 40), 1.0, "controller.parameters.kkkk", "identifier"),

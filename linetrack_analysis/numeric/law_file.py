@@ -56,9 +56,18 @@ The safety filter (``safety_filter``) and the hybrid spin (``hybrid``, ``spin``)
 parameters tied to the built-ins' scenario keys; they are not read from a file yet and are
 refused with a message saying so, as is every unknown key (named).
 
-Errors are :class:`ControllerFileError`, an :class:`..inputs.InputFileError` (the command
-line's exit status 2), whose message names the key (``controller.parameters.K2.range``,
-``controller.omega``, ...) and the value or token.
+Errors are :class:`ControllerFileError`, an :class:`..inputs.InputFileError`, whose message
+names the key (``controller.parameters.K2.range``, ``controller.omega``, ...) and the value or
+token. As for the other input files, a command turns it into its ``InputError`` (exit status
+2), as ``robustness --config`` does with :func:`..inputs.load_toml`'s errors.
+
+**Two limits of the registry to know.** A parameter's slot in a compiled parameter array is
+named by the last part of its key (``Parameter.name``): two user laws of one kind registered
+together with a parameter of the same name (``a.k``, ``b.k``) take one slot for two keys, which
+the engines' ``layout`` refuses; name them apart (``k_a``, ``k_b``). And the line engine's
+batch simulator and sweep lay out ``(K1, K2, K3, f, h, s)`` only
+(:func:`.linear_forms.line_law`): a line law with parameters other than ``K1, K2, K3`` is a
+valid declaration (the symbolic checks, a notebook) but is refused there.
 
 This module implements no equation; it reads a user's law, which implements its own.
 """
@@ -110,6 +119,35 @@ _KIND_KEYS: dict[str, tuple[str, ...]] = {
 }
 _UNSUPPORTED = ("safety_filter", "hybrid", "spin", "engine_parameters")
 _PARAMETER_KEYS = ("value", "range", "unit", "doc")
+#: The sympy nodes a notebook's expression may hold: what :func:`parse_expression` builds.
+_SYMPY_NODES = (
+    sp.Symbol,
+    sp.Number,
+    sp.NumberSymbol,
+    sp.Add,
+    sp.Mul,
+    sp.Pow,
+    sp.sin,
+    sp.cos,
+    sp.tan,
+    sp.atan,
+    sp.atan2,
+    sp.tanh,
+    sp.exp,
+    sp.log,
+    sp.Abs,
+    sp.sign,
+    sp.sinc,
+    sp.Min,
+    sp.Max,
+    sp.Piecewise,
+    sp.functions.elementary.piecewise.ExprCondPair,
+    sp.core.relational.Relational,
+    sp.And,
+    sp.Or,
+    sp.Not,
+    sp.logic.boolalg.BooleanAtom,
+)
 _CHOICES: dict[str, tuple[str, ...]] = {
     "heading": ("wrapped", "unwrapped"),
     "domain": ("half_plane",),
@@ -244,6 +282,14 @@ class _Reader:
     def sympy_expression(self, value: sp.Basic, key: str, names: Mapping[str, sp.Symbol]):
         if not isinstance(value, sp.Expr) or isinstance(value, Boolean):
             raise self.fail(key, value, "not a sympy expression")
+        for node in sp.preorder_traversal(value):
+            if not isinstance(node, _SYMPY_NODES):
+                raise self.fail(
+                    key,
+                    value,
+                    f"{type(node).__name__} ({node}) is not one of the whitelisted functions "
+                    "and operations (expressions.ALLOWED_FUNCTIONS)",
+                )
         mapping = {}
         for sym in value.free_symbols:
             name = getattr(sym, "name", str(sym))
@@ -317,6 +363,9 @@ def _build(reader: _Reader, table: Mapping[str, Any]) -> Controller:
         features = FEATURES[kind]
         reserved = {sym.name: f"a feature of the {kind} law" for sym in features}
     reserved |= {sym.name: "a symbol of the scenario" for sym in SCENARIO_SYMBOLS[kind]}
+    reserved["omega"] = "the law's output, the turn rate"
+    if kind == "endpoint":
+        reserved["s"] = "the law's output, the speed"
     names: dict[str, sp.Symbol] = {sym.name: sym for sym in features}
     names |= {sym.name: sym for sym in SCENARIO_SYMBOLS[kind]}
 

@@ -266,7 +266,7 @@ class _Parser:
                     f"{MAX_NODES + 1} nodes", f"is too long: more than {MAX_NODES} nodes"
                 )
             if depth > MAX_DEPTH:
-                raise self.fail(self.segment(node), f"nests deeper than {MAX_DEPTH} levels")
+                raise self.fail(self.segment(node), f"is nested deeper than {MAX_DEPTH} levels")
             for child in ast.iter_child_nodes(node):
                 if isinstance(child, (ast.expr_context, ast.operator, ast.unaryop, ast.cmpop)):
                     continue
@@ -509,7 +509,7 @@ def parse_expression(text: str, *, key: str, names: Mapping[str, sp.Symbol]) -> 
     if not isinstance(text, str):
         kind = type(text).__name__
         raise ExpressionError(
-            f"{key} = {text!r:.80}: a {kind}, not a string (write the expression in quotes)",
+            f"{key} = {text!r:.80}: not a string but {kind} (write the expression in quotes)",
             key=key,
             token=kind,
         )
