@@ -505,7 +505,9 @@ def test_endpoint_keys_are_checked(table, key, shown):
     assert key in str(info.value) and shown in str(info.value), str(info.value)
 
 
-@pytest.mark.parametrize("data", [[], "x", None, {}, {"controller": 3}, {"controller": []}])
+@pytest.mark.parametrize(
+    "data", [[], "x", None, {}, {"controller": 3}, {"controller": []}, {1: 2, "controller": {}}]
+)
 def test_a_document_without_a_controller_table_is_refused(data):
     with pytest.raises(ControllerFileError, match=r"controller|top level"):
         controller_from_dict(data)

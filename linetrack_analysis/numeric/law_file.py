@@ -228,7 +228,7 @@ class _Reader:
         if pname in taken:
             raise self.fail(key, pname, f"{taken[pname]}: not a parameter's name")
         if isinstance(raw, Mapping):
-            unknown = sorted(set(raw) - set(_PARAMETER_KEYS))
+            unknown = [k for k in raw if k not in _PARAMETER_KEYS]
             if unknown:
                 raise self.fail(
                     f"{key}.{unknown[0]}",
@@ -465,7 +465,7 @@ def controller_from_dict(data: Mapping[str, Any], *, source: str = "--controller
     reader = _Reader(source)
     if not isinstance(data, Mapping):
         raise reader.fail("the top level", data, "not a table")
-    unknown = sorted(set(data) - {"controller"})
+    unknown = [k for k in data if k != "controller"]
     if unknown:
         raise reader.fail(unknown[0], data[unknown[0]], "unknown key (a law file has [controller])")
     table = data.get("controller")
