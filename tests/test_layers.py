@@ -64,7 +64,22 @@ ALLOWED = {
         "limits",
         "keys",
     },
+    # a user's law through the whole machinery (``linetrack analyze``)
+    "analyze": {
+        "symbolic",
+        "numeric",
+        "robustness",
+        "direction",
+        "endpoint",
+        "defaults",
+        "records",
+        "files",
+        "inputs",
+        "limits",
+        "keys",
+    },
     "publish": {
+        "analyze",
         "symbolic",
         "paper",
         "numeric",
@@ -79,6 +94,7 @@ ALLOWED = {
     },
     # the command line's commands: anything of the package but the parser made from them
     "commands": {
+        "analyze",
         "symbolic",
         "paper",
         "numeric",

@@ -144,9 +144,11 @@ def jacobian_sympy(controller: str | Controller = "paper") -> sp.Matrix:
 
 @cache
 def _jacobian(law: Controller) -> sp.Matrix:
-    loop = _closed_loop(law)
-    J = loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
-    return J.applyfunc(sp.simplify)
+    if law == lyapunov.PAPER:  # the built-in: substitution is defined at c = 0
+        J = _closed_loop(law).jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
+        return J.applyfunc(sp.simplify)
+    # a law may have a removable singularity at c = 0 (Samson's sinc): limits where needed
+    return controllers.jacobian_at(_closed_loop(law), (c1, c3), {c1: 0, c3: 0})
 
 
 def closed_forms(controller: str | Controller = "paper") -> dict[str, sp.Expr]:

@@ -50,6 +50,7 @@ __all__ = [
     "ScenarioWarning",
     "Sensor",
     "load_scenario",
+    "packaged_scenario",
     "paper_scenario",
     "scenario_from_dict",
 ]
@@ -785,6 +786,26 @@ def paper_scenario() -> Scenario:
     ((0.1, 3.0, 10.0), 0.5)
     """
     return scenario_from_dict({})
+
+
+def packaged_scenario(name: str) -> Scenario:
+    """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated.
+
+    Parameters
+    ----------
+    name : str
+        The file's name (``direction.toml``, ``endpoint.toml``).
+
+    Returns
+    -------
+    Scenario
+        As :func:`load_scenario` reads it (no equation).
+    """
+    from importlib import resources
+
+    packaged = resources.files("linetrack_analysis").joinpath(f"scenarios/{name}")
+    with resources.as_file(packaged) as path:
+        return load_scenario(path)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:

@@ -18,6 +18,8 @@ from typing import Any
 
 __all__ = [
     "dumps",
+    "write_analysis",
+    "write_analysis_chapter",
     "write_direction",
     "write_endpoint",
     "write_robustness",
@@ -205,4 +207,78 @@ def write_endpoint(study: Any, out: Path) -> list[Path]:
         {"endpoint.json": study},
         endpoint_figures(study),
         [("endpoint_maps.csv", lambda path: write_maps_csv(study, path))],
+    )
+
+
+def write_analysis(analysis: Any, out: Path) -> list[Path]:
+    """Write an analysed law's ``analysis.json`` and ``analysis.png`` into ``out/<name>`` (no equation).
+
+    Parameters
+    ----------
+    analysis : Analysis
+        From :func:`linetrack_analysis.analyze.study.analyze`.
+    out : pathlib.Path
+        The output folder; the law's files go into its sub-folder named after the law.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    return write_set(
+        out / analysis.name, {"analysis.json": analysis}, [("analysis.png", analysis.plot())]
+    )
+
+
+def write_analysis_chapter(analysis: Any, source: Path, out: Path) -> list[Path]:
+    """Chapter 12 executed on one analysed law: ``<out>/<name>/<name>.ipynb`` and ``.pdf`` (no equation).
+
+    Parameters
+    ----------
+    analysis : Analysis
+        From :func:`linetrack_analysis.analyze.study.analyze`, handed over to the chapter.
+    source : pathlib.Path
+        The law's file (the chapter prints it).
+    out : pathlib.Path
+        The output folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The notebook and the PDF.
+    """
+    import os
+    import tempfile
+
+    import nbformat
+
+    from ..files import atomic_write, write_output_set
+    from . import results
+    from .notebooks import NOTEBOOK_DIR, execute_notebook, export_pdf
+
+    chapter = NOTEBOOK_DIR / "12-your-controller.ipynb"
+    previous = os.environ.get(results.CONTROLLERS_ENV)
+    os.environ[results.CONTROLLERS_ENV] = str(Path(source).resolve())
+    try:
+        with results.handed_over(analyses=[analysis]):
+            nb = execute_notebook(chapter)
+    finally:
+        if previous is None:
+            os.environ.pop(results.CONTROLLERS_ENV, None)
+        else:
+            os.environ[results.CONTROLLERS_ENV] = previous
+    nb.metadata["title"] = f"Your own controller: {analysis.name}"
+    with tempfile.TemporaryDirectory(prefix="linetrack-chapter-") as tmp:
+        pdf = Path(tmp) / f"{analysis.name}.pdf"
+        export_pdf(nb, pdf)
+        data = pdf.read_bytes()
+    from ..files import atomic_write_bytes
+
+    text = nbformat.writes(nb)
+    return write_output_set(
+        out / analysis.name,
+        [
+            (f"{analysis.name}.ipynb", lambda path: atomic_write(path, text)),
+            (f"{analysis.name}.pdf", lambda path: atomic_write_bytes(path, data)),
+        ],
     )

@@ -44,7 +44,8 @@ def build_report(
     out : pathlib.Path
         The report folder, checked for writing by the caller: ``verification.md`` and ``.json``
         and ``linearization.json`` in it, and ``simulation/``, ``sweep/``, ``robustness/``,
-        ``direction/``, ``endpoint/``; the notebooks' PDFs and ``linetrack-report.pdf``.
+        ``direction/``, ``endpoint/``, ``analyze/`` (the example laws of chapter 12); the
+        notebooks' PDFs and ``linetrack-report.pdf``.
     notebooks : bool
         Execute the notebooks and build the PDFs (``False``: the studies' files only).
     notice : callable
@@ -88,6 +89,10 @@ def build_report(
     notice("report: the end-point study (Section VII)")
     epstudy = run_map(run_endpoint, results.endpoint_scenario(), "end-point maps")
     paths += outputs.write_endpoint(epstudy, out / "endpoint")
+    notice("report: the example laws from files (chapter 12)")
+    analyses = results.analyse_files(results.controller_files())
+    for analysis in analyses:
+        paths += outputs.write_analysis(analysis, out / "analyze")
     if not notebooks:
         return ReportRun(paths)
     from .notebooks import NotebookFailed, build_reports
@@ -101,7 +106,9 @@ def build_report(
         "endpoint_verdicts": endpoint_verdicts(epstudy),
         "fig4": str((out / "simulation" / "fig4_coefficients.png").resolve()),
     }
-    with results.handed_over(sweep=swept, robustness=rob, direction=dirstudy, endpoint=epstudy):
+    with results.handed_over(
+        sweep=swept, robustness=rob, direction=dirstudy, endpoint=epstudy, analyses=analyses
+    ):
         try:
             paths += build_reports(out, facts)
         except (NotebookFailed, RuntimeError) as exc:

@@ -20,11 +20,17 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "CONTROLLERS_ENV",
     "ENV",
+    "EXAMPLE_LAWS",
+    "STORED",
+    "analyse_files",
+    "controller_files",
     "direction_scenario",
     "direction_study",
     "endpoint_scenario",
     "endpoint_study",
+    "example_analyses",
     "handed_over",
     "paper_robustness",
     "paper_sweep",
@@ -46,57 +52,46 @@ def _stored(name: str) -> Any | None:
 
 def _packaged(name: str):
     """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated."""
-    from importlib import resources
+    from ..numeric.scenario import packaged_scenario
 
-    from ..numeric.scenario import load_scenario
-
-    packaged = resources.files("linetrack_analysis").joinpath(f"scenarios/{name}")
-    with resources.as_file(packaged) as path:
-        return load_scenario(path)
+    return packaged_scenario(name)
 
 
-def store(
-    folder: Path,
-    *,
-    sweep: Any = None,
-    robustness: Any = None,
-    direction: Any = None,
-    endpoint: Any = None,
-) -> None:
+#: What a report run hands over to the chapters: name -> what it is.
+STORED: dict[str, str] = {
+    "sweep": "the default sweep (SweepResult)",
+    "robustness": "the robustness studies (RobustnessReport)",
+    "direction": "the directed-line study of the packaged direction.toml (DirectionStudy)",
+    "endpoint": "the end-point study of the packaged endpoint.toml (EndpointStudy)",
+    "analyses": "the shipped example laws analysed beside the paper's (list of Analysis)",
+}
+
+
+def store(folder: Path, **results: Any) -> None:
     """Store results for the chapters of one report run (no equation).
 
     Parameters
     ----------
     folder : pathlib.Path
         The run's private folder (then set :data:`ENV` to it).
-    sweep : SweepResult, optional
-        The default sweep.
-    robustness : RobustnessReport, optional
-        The robustness studies.
-    direction : DirectionStudy, optional
-        The directed-line study of the packaged ``direction.toml``.
-    endpoint : EndpointStudy, optional
-        The end-point study of the packaged ``endpoint.toml``.
+    **results
+        ``name=value`` for names of :data:`STORED`; a value of None is not stored.
+
+    Raises
+    ------
+    ValueError
+        For a name not in :data:`STORED`.
     """
-    for name, value in (
-        ("sweep", sweep),
-        ("robustness", robustness),
-        ("direction", direction),
-        ("endpoint", endpoint),
-    ):
+    for name, value in results.items():
+        if name not in STORED:
+            raise ValueError(f"{name} = ...: not a stored result (known: {', '.join(STORED)})")
         if value is not None:
             with (folder / f"{name}.pickle").open("wb") as fh:
                 pickle.dump(value, fh)
 
 
 @contextlib.contextmanager
-def handed_over(
-    *,
-    sweep: Any = None,
-    robustness: Any = None,
-    direction: Any = None,
-    endpoint: Any = None,
-) -> Iterator[Path]:
+def handed_over(**results: Any) -> Iterator[Path]:
     """Stored results (:func:`store`), with :data:`ENV` naming them, while the block runs (no equation).
 
     The folder is a private temporary one, removed afterwards; :data:`ENV` gets its previous
@@ -104,14 +99,9 @@ def handed_over(
 
     Parameters
     ----------
-    sweep : SweepResult, optional
-        The default sweep.
-    robustness : RobustnessReport, optional
-        The robustness studies.
-    direction : DirectionStudy, optional
-        The directed-line study of the packaged ``direction.toml``.
-    endpoint : EndpointStudy, optional
-        The end-point study of the packaged ``endpoint.toml``.
+    **results
+        ``name=value`` for names of :data:`STORED` (the default sweep, the robustness studies,
+        the two Section VII studies, the example laws' analyses).
 
     Yields
     ------
@@ -119,9 +109,7 @@ def handed_over(
         The folder.
     """
     with tempfile.TemporaryDirectory(prefix="linetrack-results-") as stored:
-        store(
-            Path(stored), sweep=sweep, robustness=robustness, direction=direction, endpoint=endpoint
-        )
+        store(Path(stored), **results)
         previous = os.environ.get(ENV)
         os.environ[ENV] = stored
         try:
@@ -131,6 +119,60 @@ def handed_over(
                 os.environ.pop(ENV, None)
             else:
                 os.environ[ENV] = previous
+
+
+#: The shipped example laws, analysed by chapter 12 and ``linetrack report``.
+EXAMPLE_LAWS = ("paper.toml", "linear.toml", "samson.toml", "unstable.toml")
+#: Names the law files a chapter analyses instead of the examples (``os.pathsep``-separated).
+CONTROLLERS_ENV = "LINETRACK_CONTROLLERS"
+
+
+def controller_files() -> list[Path]:
+    """The law files chapter 12 analyses: :data:`CONTROLLERS_ENV`'s, else the examples (no equation).
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``docs/examples/controllers/<EXAMPLE_LAWS>`` of the repository unless the variable
+        names others (``linetrack analyze --pdf`` does).
+    """
+    named = os.environ.get(CONTROLLERS_ENV)
+    if named:
+        return [Path(p) for p in named.split(os.pathsep) if p]
+    folder = Path(__file__).resolve().parents[2] / "docs" / "examples" / "controllers"
+    return [folder / name for name in EXAMPLE_LAWS]
+
+
+def analyse_files(paths: list[Path], *, quick: bool = True) -> list[Any]:
+    """Each law file analysed beside the paper's law on its kind's default scenario (no equation).
+
+    Parameters
+    ----------
+    paths : list of pathlib.Path
+        Law files (:func:`..numeric.law_file.load_controller`).
+    quick : bool
+        The analyses' quick mode (a smaller sweep; the image loop over fewer frames).
+
+    Returns
+    -------
+    list of Analysis
+        In the order of ``paths``.
+    """
+    from ..analyze.study import analyze
+    from ..numeric.law_file import load_controller
+
+    return [analyze(load_controller(p), quick=quick) for p in paths]
+
+
+def example_analyses() -> list[Any]:
+    """The laws of :func:`controller_files` analysed (chapter 12; Eqs. 10-16 with each law).
+
+    Returns
+    -------
+    list of Analysis
+        The stored ones of the report run (when it analysed the same files), or fresh ones.
+    """
+    return _stored("analyses") or analyse_files(controller_files())
 
 
 def paper_sweep():

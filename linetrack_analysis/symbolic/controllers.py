@@ -45,9 +45,11 @@ __all__ = [
     "Controller",
     "Parameter",
     "Proof",
+    "at_point",
     "builtins",
     "extra",
     "is_zero",
+    "jacobian_at",
     "names",
     "register",
     "registered",
@@ -147,6 +149,68 @@ def is_zero(expr: sp.Expr) -> bool:
         True where simplification, with the trigonometric identities expanded, gives 0.
     """
     return sp.simplify(sp.expand_trig(sp.simplify(expr))) == 0
+
+
+def _undefined(expr: sp.Expr) -> bool:
+    return bool(expr.has(sp.nan, sp.zoo, sp.oo, -sp.oo))
+
+
+def at_point(expr: sp.Expr, point: dict[sp.Symbol, sp.Expr]) -> sp.Expr:
+    """An expression's value at a point, as a limit where plain substitution gives 0/0 (no equation).
+
+    A law may be written with a removable singularity at the goal (Samson's ``sinc``, a
+    ``sin(x)/x``): substituting the point into its derivative gives ``nan``. Each coordinate is
+    substituted in turn, by a limit where substitution is undefined.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        The expression.
+    point : dict
+        ``symbol -> value``.
+
+    Returns
+    -------
+    sympy.Expr
+        Simplified; ``nan`` where the limit does not exist either.
+
+    Examples
+    --------
+    >>> x = sp.Symbol("x")
+    >>> at_point(sp.diff(sp.sinc(x), x), {x: 0}), at_point(sp.sin(x) / x, {x: 0})
+    (0, 1)
+    """
+    out = expr
+    for sym, value in point.items():
+        plain = out.subs(sym, value)
+        if _undefined(plain):
+            try:
+                plain = sp.limit(out, sym, value)
+            except (NotImplementedError, ValueError, TypeError):
+                return sp.nan
+        out = plain
+    return sp.simplify(out)
+
+
+def jacobian_at(field: sp.Matrix, states: tuple[sp.Symbol, ...], point: dict) -> sp.Matrix:
+    """The Jacobian of a vector field at a point, entry by entry with :func:`at_point` (no equation).
+
+    Parameters
+    ----------
+    field : sympy.Matrix
+        The rates, a column.
+    states : tuple of sympy.Symbol
+        The coordinates.
+    point : dict
+        ``state -> value``.
+
+    Returns
+    -------
+    sympy.Matrix
+        ``d field / d states`` at the point.
+    """
+    J = field.jacobian(sp.Matrix(states))
+    return J.applyfunc(lambda e: at_point(e, point))
 
 
 @dataclass(frozen=True)
