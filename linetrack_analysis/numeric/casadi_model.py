@@ -30,6 +30,7 @@ import casadi as ca
 import sympy as sp
 
 from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import (
     c1,
     c3,
@@ -45,7 +46,10 @@ from ..symbolic.symbols import (
     x,
     y,
 )  # fmt: skip
-from .linear_forms import PARAMS  # the order of the closed loop's parameter vector p
+from .linear_forms import (
+    PARAMS,  # the order of the closed loop's parameter vector p
+    line_law,
+)
 
 __all__ = [
     "LINE",
@@ -125,36 +129,65 @@ def _split(sym: ca.SX) -> list[ca.SX]:
     return [sym[i] for i in range(sym.shape[0])]
 
 
-@cache
-def image_closed_loop() -> ca.Function:
-    """The image model: Eq. (11) closed by Eq. (14), as ``f(c, p) -> dc/dt``.
+def _lyapunov_of(law: Controller) -> sp.Expr:
+    """The V output of a law's loop: its own Lyapunov candidate, or NaN (see :func:`image_closed_loop`)."""
+    V = law.lyapunov
+    if V is None or not V.free_symbols <= {c1, c3, *PARAMS}:
+        return sp.nan
+    return V
+
+
+def image_closed_loop(controller: str | Controller = "paper") -> ca.Function:
+    """The image model: Eq. (11) closed by a line law (Eq. 14 by default), as ``f(c, p) -> dc/dt``.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); the paper's Eq. (14) by default. The
+        function is generated once per declaration.
 
     Returns
     -------
     casadi.Function
         ``image_closed_loop(c[2], p[6]) -> (dc[2], omega, V)`` with
-        ``p = (K1, K2, K3, f, h, s)``; also returns the input of Eq. (14) and
-        the Lyapunov function of Eq. (12).
+        ``p = (K1, K2, K3, f, h, s)``; also returns the input of the law and
+        its Lyapunov function: Eq. (12) for the paper's law, a law's own ``lyapunov`` when it
+        declares one in ``c1, c3, K1, K2, K3, f, h, s``, else NaN (a law without a candidate
+        has no V to report).
     """
+    return _image_closed_loop(line_law(controller))
+
+
+@cache
+def _image_closed_loop(law: Controller) -> ca.Function:
     c = ca.SX.sym("c", 2)
     p = ca.SX.sym("p", len(PARAMS))
     args = (c1, c3, *PARAMS)
     vals = [*_split(c), *_split(p)]
-    loop = lyapunov.closed_loop()
-    exprs = [loop[0], loop[1], lyapunov.control_law(), lyapunov.lyapunov_function()]
+    if law == lyapunov.PAPER:
+        loop = lyapunov.closed_loop()
+        exprs = [loop[0], loop[1], lyapunov.control_law(), lyapunov.lyapunov_function()]
+    else:
+        loop = kinematics.image_dynamics().subs(omega, law.omega)
+        exprs = [loop[0], loop[1], law.omega, _lyapunov_of(law)]
     d1, d3, w, V = to_casadi(exprs, args, vals)
     return ca.Function(
         "image_closed_loop", [c, p], [ca.vertcat(d1, d3), w, V], ["c", "p"], ["dc", "omega", "V"]
     )
 
 
-@cache
-def perturbed_image_closed_loop() -> ca.Function:
-    """The image model with the law a robot computes: Eq. (11) closed by the perturbed Eq. (14).
+def perturbed_image_closed_loop(controller: str | Controller = "paper") -> ca.Function:
+    """The image model with the law a robot computes: Eq. (11) closed by the perturbed law.
 
-    The law uses a scale estimate ``kappa f/h`` and is clipped to
-    ``omega_max`` (:func:`..symbolic.lyapunov.perturbed_control_law`);
-    ``kappa = 1`` and ``omega_max = inf`` give :func:`image_closed_loop`.
+    The law (Eq. 14 by default) uses a scale estimate ``kappa f`` and is clipped to
+    ``omega_max`` (:func:`..symbolic.lyapunov.perturbed_law`; for Eq. 14,
+    :func:`..symbolic.lyapunov.perturbed_control_law`); ``kappa = 1`` and
+    ``omega_max = inf`` give :func:`image_closed_loop`.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); generated once per declaration.
 
     Returns
     -------
@@ -162,13 +195,23 @@ def perturbed_image_closed_loop() -> ca.Function:
         ``perturbed_image_closed_loop(c[2], p[6], e[2]) -> (dc[2], omega)``
         with ``p = (K1, K2, K3, f, h, s)`` and ``e = (kappa, omega_max)``.
     """
+    return _perturbed_image_closed_loop(line_law(controller))
+
+
+@cache
+def _perturbed_image_closed_loop(law: Controller) -> ca.Function:
     c = ca.SX.sym("c", 2)
     p = ca.SX.sym("p", len(PARAMS))
     e = ca.SX.sym("e", len(PERTURBATIONS))
-    law = lyapunov.perturbed_control_law()
-    rates = kinematics.image_dynamics().subs(omega, law)
+    if law == lyapunov.PAPER:
+        perturbed = lyapunov.perturbed_control_law()
+    else:
+        perturbed = lyapunov.perturbed_law(law.omega)
+    rates = kinematics.image_dynamics().subs(omega, perturbed)
     args = (c1, c3, *PARAMS, *PERTURBATIONS)
-    d1, d3, w = to_casadi([rates[0], rates[1], law], args, [*_split(c), *_split(p), *_split(e)])
+    d1, d3, w = to_casadi(
+        [rates[0], rates[1], perturbed], args, [*_split(c), *_split(p), *_split(e)]
+    )
     return ca.Function(
         "perturbed_image_closed_loop",
         [c, p, e],
@@ -179,8 +222,10 @@ def perturbed_image_closed_loop() -> ca.Function:
 
 
 @cache
-def _measurement_expressions() -> tuple[list[sp.Expr], tuple[sp.Symbol, ...]]:
-    """Sympy expressions of (c1, c3, omega, V) measured from the pose (Eqs. 6, 12, 14)."""
+def _measurement_expressions(
+    law: Controller = lyapunov.PAPER,
+) -> tuple[list[sp.Expr], tuple[sp.Symbol, ...]]:
+    """Sympy expressions of (c1, c3, omega, V) measured from the pose (Eqs. 6, 12, 14; a law's own)."""
     ca_, sa_ = sp.cos(_alpha), sp.sin(_alpha)
     foot = (x - _px) * ca_ + (y - _py) * sa_  # the robot's foot on the line, as a line parameter
     images = []
@@ -191,26 +236,41 @@ def _measurement_expressions() -> tuple[list[sp.Expr], tuple[sp.Symbol, ...]]:
         {u1: images[0][0], v1: images[0][1], u2: images[1][0], v2: images[1][1]}
     )
     k1, k3 = obs[0], obs[1]
-    omega = lyapunov.control_law().xreplace({c1: k1, c3: k3})
-    V = lyapunov.lyapunov_function().xreplace({c1: k1, c3: k3})
-    return [k1, k3, omega, V], (x, y, theta, *PARAMS, *LINE)
+    if law == lyapunov.PAPER:
+        w, V = lyapunov.control_law(), lyapunov.lyapunov_function()
+    else:
+        w, V = law.omega, _lyapunov_of(law)
+    w = w.xreplace({c1: k1, c3: k3})
+    V = V.xreplace({c1: k1, c3: k3})
+    return [k1, k3, w, V], (x, y, theta, *PARAMS, *LINE)
 
 
-@cache
-def camera_measurement() -> ca.Function:
+def camera_measurement(controller: str | Controller = "paper") -> ca.Function:
     """What the camera measures at a pose: Eq. (6) on two projected floor points.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law evaluated on the measurement (:func:`.linear_forms.line_law`); the
+        paper's Eq. (14) by default; generated once per declaration.
 
     Returns
     -------
     casadi.Function
         ``camera_measurement(q[3], p[6], line[4]) -> (c[2], omega, V)``:
-        the coefficients of Eq. (2) from Eq. (6), the law Eq. (14) and
-        Eq. (12) evaluated on them.
+        the coefficients of Eq. (2) from Eq. (6), the law and its Lyapunov function (Eq. 12
+        for the paper's; NaN for a law without one, as in :func:`image_closed_loop`)
+        evaluated on them.
     """
+    return _camera_measurement(line_law(controller))
+
+
+@cache
+def _camera_measurement(law: Controller) -> ca.Function:
     q = ca.SX.sym("q", 3)
     p = ca.SX.sym("p", len(PARAMS))
     line = ca.SX.sym("line", len(LINE))
-    exprs, args = _measurement_expressions()
+    exprs, args = _measurement_expressions(law)
     k1, k3, w, V = to_casadi(exprs, args, [*_split(q), *_split(p), *_split(line)])
     return ca.Function(
         "camera_measurement",
@@ -221,9 +281,13 @@ def camera_measurement() -> ca.Function:
     )
 
 
-@cache
-def world_closed_loop() -> ca.Function:
-    """The world model: the unicycle Eq. (10) with omega from the measured Eq. (14).
+def world_closed_loop(controller: str | Controller = "paper") -> ca.Function:
+    """The world model: the unicycle Eq. (10) with omega from the measured law (Eq. 14 by default).
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); generated once per declaration.
 
     Returns
     -------
@@ -231,10 +295,15 @@ def world_closed_loop() -> ca.Function:
         ``world_closed_loop(q[3], p[6], line[4]) -> dq[3]`` for the pose
         ``q = (x, y, theta)``.
     """
+    return _world_closed_loop(line_law(controller))
+
+
+@cache
+def _world_closed_loop(law: Controller) -> ca.Function:
     q = ca.SX.sym("q", 3)
     p = ca.SX.sym("p", len(PARAMS))
     line = ca.SX.sym("line", len(LINE))
-    _, w, _ = camera_measurement()(q, p, line)
+    _, w, _ = _camera_measurement(law)(q, p, line)
     rates = kinematics.unicycle()
     speed = p[PARAMS.index(s)]
     dx, dy, dth = to_casadi(list(rates), (theta, s, omega), [q[2], speed, w])

@@ -30,6 +30,7 @@ import numpy as np
 import sympy as sp
 
 from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import (
     K1,
     K2,
@@ -53,6 +54,7 @@ from ..symbolic.symbols import (
     x,
     y,
 )  # fmt: skip
+from .linear_forms import line_law
 
 __all__ = [
     "back_project",
@@ -68,8 +70,11 @@ __all__ = [
 
 
 @cache
-def _law():
-    expr = lyapunov.perturbed_control_law()
+def _law(law: Controller = lyapunov.PAPER):
+    if law == lyapunov.PAPER:
+        expr = lyapunov.perturbed_control_law()
+    else:
+        expr = lyapunov.perturbed_law(law.omega)
     return sp.lambdify((c1, c3, K1, K2, K3, f, h, s, kappa, omega_max), expr, "math")
 
 
@@ -85,6 +90,7 @@ def control_law(
     *,
     kappa_: float = 1.0,
     omega_max: float = math.inf,
+    controller: str | Controller = "paper",
 ) -> float:
     """The input of Eq. (14), computed with a scale estimate ``kappa f/h`` and clipped to ``omega_max``.
 
@@ -100,13 +106,19 @@ def control_law(
         Calibration ratio ``(f^/h^)/(f/h)``; 1 is the calibrated law.
     omega_max : float
         Actuator limit on ``|omega|``; infinity is none.
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`), its parameters the gains ``K1, K2,
+        K3``; the paper's Eq. (14) by default. Another law is perturbed the same way
+        (:func:`..symbolic.lyapunov.perturbed_law`: ``f -> kappa f`` in the law, then the
+        clip); compiled once per declaration.
 
     Returns
     -------
     float
         ``omega`` [rad/s] (:func:`..symbolic.lyapunov.perturbed_control_law`).
     """
-    return float(_law()(c1_, c3_, K1_, K2_, K3_, f_, h_, s_, kappa_, omega_max))
+    fn = _law(line_law(controller))
+    return float(fn(c1_, c3_, K1_, K2_, K3_, f_, h_, s_, kappa_, omega_max))
 
 
 @cache

@@ -74,6 +74,12 @@ def line_law(controller: str | Controller = "paper") -> Controller:
                 f"{', '.join(table) or 'none'})"
             )
         law = table[controller]
+    return _checked(law)
+
+
+@cache
+def _checked(law: Controller) -> Controller:
+    """:func:`line_law`'s check of a declaration, once per declaration (it is immutable)."""
     if law.kind != "line":
         raise ValueError(f"controller {law.name!r}: a {law.kind} law, not a line law")
     for par in law.parameters:

@@ -49,6 +49,7 @@ from .linear_forms import (
     closed_forms,
     fastest_rate,
     jacobian_sympy,
+    line_law,
     time_scale_problem,
 )
 from .scenario import Scenario
@@ -74,9 +75,13 @@ __all__ = [
 ]
 
 
-@cache
-def jacobian_casadi() -> ca.Function:
+def jacobian_casadi(controller: str | Controller = "paper") -> ca.Function:
     """CasADi's Jacobian of Eqs. (11) + (14) at ``c = 0``, symbolic in the parameters.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -84,38 +89,58 @@ def jacobian_casadi() -> ca.Function:
         ``A(p[6]) -> A[2x2]`` with ``p = (K1, K2, K3, f, h, s)``; its output
         expression is simplified ``SX``.
     """
+    return _jacobian_casadi(line_law(controller))
+
+
+@cache
+def _jacobian_casadi(law: Controller) -> ca.Function:
     c = ca.SX.sym("c", 2)
     p = ca.SX.sym("p", len(casadi_model.PARAMS))
-    dc, _, _ = casadi_model.image_closed_loop()(c, p)
+    dc, _, _ = casadi_model.image_closed_loop(law)(c, p)
     A = ca.simplify(ca.substitute(ca.jacobian(dc, c), c, ca.DM.zeros(2)))
     return ca.Function("A", [p], [ca.densify(A)], ["p"], ["A"])
 
 
-@cache
-def jacobian_casadi_sympy() -> sp.Matrix:
+def jacobian_casadi_sympy(controller: str | Controller = "paper") -> sp.Matrix:
     """CasADi's Jacobian of Eqs. (11) + (14) at ``c = 0``, translated into sympy.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
     sympy.Matrix
         2x2, in ``K1, K2, K3, f, h, s``.
     """
+    return _jacobian_casadi_sympy(line_law(controller))
+
+
+@cache
+def _jacobian_casadi_sympy(law: Controller) -> sp.Matrix:
     p = ca.SX.sym("p", len(casadi_model.PARAMS))
-    A = jacobian_casadi()(p)
+    A = _jacobian_casadi(law)(p)
     names = {f"p_{i}": sym for i, sym in enumerate(casadi_model.PARAMS)}
     return sp.Matrix(
         2, 2, lambda i, j: sp.simplify(casadi_model.casadi_to_sympy(A[int(i), int(j)], names))
     )
 
 
-@cache
-def feedback_form() -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+def feedback_form(
+    controller: str | Controller = "paper",
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     r"""The linearised loop as plant and feedback: :math:`\dot c = A_0 c + B\,\omega`, :math:`\omega = K c`.
 
     Eq. (11) linearised at ``c = 0, omega = 0`` gives :math:`A_0` and
-    :math:`B`; Eq. (14) linearised at ``c = 0`` gives :math:`K`. Their
+    :math:`B`; the law (Eq. 14 by default) linearised at ``c = 0`` gives :math:`K`. Their
     closed loop :math:`A_0 + B K` is :func:`jacobian_sympy` (a test checks
     it). This is the loop a sampled controller closes frame by frame.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -128,35 +153,44 @@ def feedback_form() -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     >>> B.T
     Matrix([[-1, 0]])
     """
+    return _feedback_form(line_law(controller))
+
+
+@cache
+def _feedback_form(law: Controller) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     c = sp.Matrix([c1, c3])
     at_zero = {c1: 0, c3: 0}
     plant = kinematics.image_dynamics()
     A0 = plant.jacobian(c).subs(at_zero).subs(omega, 0).applyfunc(sp.simplify)
     B = plant.diff(omega).subs(at_zero).applyfunc(sp.simplify)
-    K = sp.Matrix([lyapunov.control_law()]).jacobian(c).subs(at_zero).applyfunc(sp.simplify)
+    K = sp.Matrix([law.omega]).jacobian(c).subs(at_zero).applyfunc(sp.simplify)
     return A0, B, K
 
 
-def feedback_matrices(params: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`feedback_form` at numbers: the plant and gain of the linearised Eqs. (11) + (14).
+def feedback_matrices(
+    params: tuple[float, ...], controller: str | Controller = "paper"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`feedback_form` at numbers: the plant and gain of the linearised Eq. (11) + a law.
 
     Parameters
     ----------
     params : tuple of float
         ``(K1, K2, K3, f, h, s)``.
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
     tuple of numpy.ndarray
         ``(A0, B, K)`` of shapes ``(2, 2)``, ``(2, 1)``, ``(1, 2)``.
     """
-    A0, B, K = _numeric_feedback_form()
+    A0, B, K = _numeric_feedback_form(line_law(controller))
     return tuple(np.array(m(*params), dtype=float) for m in (A0, B, K))
 
 
 @cache
-def _numeric_feedback_form():
-    return tuple(sp.lambdify(casadi_model.PARAMS, m, "numpy") for m in feedback_form())
+def _numeric_feedback_form(law: Controller):
+    return tuple(sp.lambdify(casadi_model.PARAMS, m, "numpy") for m in _feedback_form(law))
 
 
 def critical_damping_gain() -> sp.Expr:
@@ -250,6 +284,8 @@ class Linearization:
         ``ss(A, 0, I, 0)``: the free linear response, ``dc/dt = A c``.
     closed_forms : dict
         :func:`closed_forms` evaluated at the scenario (floats).
+    controller : Controller
+        The line law closing Eq. (11) (the paper's Eq. 14 by default).
     """
 
     A: np.ndarray
@@ -261,6 +297,7 @@ class Linearization:
     damp: dict[str, list[float | None]]
     system: Any = field(repr=False)
     closed_forms: dict[str, Any] = field(default_factory=dict)
+    controller: Controller = field(default=lyapunov.PAPER, repr=False, compare=False)
 
     def to_json(self) -> dict[str, Any]:
         """The object printed by ``linetrack linearize --json`` (Eqs. 11 + 14 linearised).
@@ -282,7 +319,7 @@ class Linearization:
             "damp": self.damp,
             "closed_forms": {
                 k: ([sp.sstr(e) for e in v] if isinstance(v, tuple) else sp.sstr(v))
-                for k, v in closed_forms().items()
+                for k, v in closed_forms(self.controller).items()
             },
         }
 
@@ -291,13 +328,15 @@ def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def linearize(scenario: Scenario) -> Linearization:
+def linearize(scenario: Scenario, controller: str | Controller = "paper") -> Linearization:
     """Linearise the closed loop, Eqs. (11) + (14), of a scenario at ``c = 0``.
 
     Parameters
     ----------
     scenario : Scenario
         The gains, ``f``, ``h`` and ``s``.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -311,8 +350,9 @@ def linearize(scenario: Scenario) -> Linearization:
     >>> [round(float(z.real), 3) for z in lin.eigenvalues], round(lin.zeta, 3), lin.damping
     ([-29.142, -0.858], 3.0, 'overdamped')
     """
+    law = line_law(controller)
     pvec = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
-    A = np.array(jacobian_casadi()(pvec).full(), dtype=float)
+    A = np.array(_jacobian_casadi(law)(pvec).full(), dtype=float)
     system = ct.ss(A, np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)))
     poles = np.asarray(ct.poles(system), dtype=complex)
     poles = poles[np.lexsort((poles.imag, poles.real))]
@@ -320,7 +360,7 @@ def linearize(scenario: Scenario) -> Linearization:
         wn, zeta_each, _ = ct.damp(system, doprint=False)
     values = dict(zip((sym.name for sym in casadi_model.PARAMS), pvec, strict=True))
     subs = {sym: values[sym.name] for sym in casadi_model.PARAMS}
-    forms = closed_forms()
+    forms = closed_forms(law)
     omega_n = float(forms["omega_n"].subs(subs))
     zeta = None if omega_n == 0 else float(forms["zeta"].subs(subs))
     numeric_forms = {
@@ -330,7 +370,7 @@ def linearize(scenario: Scenario) -> Linearization:
     }
     return Linearization(
         A=A,
-        A_symbolic=jacobian_casadi_sympy(),
+        A_symbolic=_jacobian_casadi_sympy(law),
         eigenvalues=poles,
         omega_n=omega_n,
         zeta=zeta if zeta is None or math.isfinite(zeta) else None,
@@ -338,6 +378,7 @@ def linearize(scenario: Scenario) -> Linearization:
         damp={"wn": [_finite(w) for w in wn], "zeta": [_finite(z) for z in zeta_each]},
         system=system,
         closed_forms=numeric_forms,
+        controller=law,
     )
 
 

@@ -19,7 +19,7 @@ The outputs are sampled every ``dt`` (0.01 s for the paper's scenario):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,9 +30,11 @@ import sympy as sp
 from ..defaults import get_default
 from ..files import atomic_write
 from ..records import Record
-from ..symbolic import kinematics
+from ..symbolic import kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import c1, c3, f, h, theta, y
 from . import casadi_model, closed_loop, metrics, outcome
+from .linear_forms import line_law
 from .outcome import Outcome, Verdict
 from .scenario import Scenario
 from .status import Status
@@ -175,6 +177,7 @@ def reference_image_trajectories(
     t: np.ndarray,
     rtol: float | None = None,
     atol: float | None = None,
+    controller: str | Controller = "paper",
 ) -> tuple[np.ndarray, list[str]]:
     """Tight-tolerance CVODES trajectories of the image loop, Eqs. (11) + (14), one loop at a time.
 
@@ -190,6 +193,8 @@ def reference_image_trajectories(
         Output times, starting at 0.
     rtol, atol : float, optional
         CVODES tolerances; defaults ``reference.rtol``, ``reference.atol``.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -201,7 +206,7 @@ def reference_image_trajectories(
     atol = get_default("reference.atol", atol)
     out = np.full((params.shape[0], t.size, 2), np.nan)
     statuses = []
-    fn = casadi_model.image_closed_loop()
+    fn = casadi_model.image_closed_loop(controller)
     for i in range(params.shape[0]):
         traj, status, message = integrate(
             fn, np.asarray(c0[i], dtype=float), [params[i]], t, rtol, atol
@@ -228,13 +233,15 @@ class SimulationResult:
     omega : numpy.ndarray
         The input of Eq. (14).
     V : numpy.ndarray
-        The Lyapunov function, Eq. (12).
+        The Lyapunov function, Eq. (12) (a law's own candidate; NaN for a law without one).
     image_c : numpy.ndarray
         ``(2, n)``: the image model's own ``(c1, c3)`` (Eq. 11).
     status : Status
         One of :data:`STATUSES`.
     message : str
         Why the record ended early, if it did.
+    controller : Controller
+        The line law that closed the loop (the paper's Eq. 14 by default).
     """
 
     scenario: Scenario
@@ -249,6 +256,7 @@ class SimulationResult:
     image_c: np.ndarray
     status: Status
     message: str
+    controller: Controller = field(default=lyapunov.PAPER, repr=False, compare=False)
 
     @property
     def image_world_max_diff(self) -> float:
@@ -277,12 +285,15 @@ class SimulationResult:
         sc = self.scenario
         rel_theta, rel_y = self.relative_pose
         along, _, _ = sc.to_line_frame(self.x, self.y, self.theta)
-        verdict = simulation_verdict(sc)
+        verdict = simulation_verdict(sc, self.controller)
         if self.status != Status.OK:
             verdict = Verdict(outcome.outcome_of(self.status), None, float(self.t[-1]))
         signals = {"c1": self.c1, "c3": self.c3, "y": rel_y, "theta": rel_theta}
         settle = metrics.settling_time(self.t, np.vstack([self.c1, self.c3]), sc.settle_fraction)
-        ok_v, rise = metrics.monotone_nonincreasing(self.V)
+        if np.isnan(self.V).all():  # a law without a Lyapunov candidate: nothing to check
+            ok_v, rise = None, math.nan
+        else:
+            ok_v, rise = metrics.monotone_nonincreasing(self.V)
         k = -1
         result = SimulationSummary(
             scenario=sc.name,
@@ -458,10 +469,11 @@ class SimulationSummary(Record):
         relative to the line).
     overshoot : Overshoots
         Overshoots of ``c1, c3, y, theta``.
-    V_monotone : bool
-        V never increased (up to integration noise).
+    V_monotone : bool or None
+        V never increased (up to integration noise); None for a law without a Lyapunov
+        candidate.
     V_max_increase : float
-        Its largest increase.
+        Its largest increase (NaN for a law without a candidate).
     image_world_max_diff : float
         Largest difference between the image and the world model's ``(c1, c3)``.
     """
@@ -481,7 +493,7 @@ class SimulationSummary(Record):
     converged: bool
     peak: Peaks
     overshoot: Overshoots
-    V_monotone: bool
+    V_monotone: bool | None
     V_max_increase: float
     image_world_max_diff: float
 
@@ -517,7 +529,7 @@ def domain_end(rel_theta: np.ndarray, image_c: np.ndarray, states: np.ndarray) -
     return int(idx[0]) if idx.size else states.shape[1]
 
 
-def simulation_verdict(scenario: Scenario) -> Verdict:
+def simulation_verdict(scenario: Scenario, controller: str | Controller = "paper") -> Verdict:
     """The outcome of the scenario's run of Eqs. (11) + (14), from a longer look.
 
     The image model (Eq. 11 closed by Eq. 14, CVODES at the scenario's
@@ -529,6 +541,8 @@ def simulation_verdict(scenario: Scenario) -> Verdict:
     ----------
     scenario : Scenario
         The loop, its initial pose and horizon.
+    controller : str or Controller
+        The line law closing Eq. (11) (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -538,13 +552,12 @@ def simulation_verdict(scenario: Scenario) -> Verdict:
     p = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
     c0 = np.array(initial_coefficients(scenario))
     limit = 1 / math.tan(get_default("model.domain_margin"))
+    fn = casadi_model.image_closed_loop(controller)
 
     def run(T: float):
         n = math.floor(T / scenario.dt + 1e-9) + 1
         t = np.linspace(0.0, (n - 1) * scenario.dt, n)
-        c, status, _ = integrate(
-            casadi_model.image_closed_loop(), c0, [p], t, scenario.rtol, scenario.atol
-        )
+        c, status, _ = integrate(fn, c0, [p], t, scenario.rtol, scenario.atol)
         t = t[: c.shape[1]]
         bad = np.nonzero(~np.isfinite(c).all(axis=0) | (np.abs(c[0]) >= limit))[0]
         if bad.size:
@@ -590,13 +603,17 @@ def field_of_view_end(scenario: Scenario, along, across, heading) -> int:
     return int(bad[0]) if bad.size else n
 
 
-def simulate(scenario: Scenario) -> SimulationResult:
+def simulate(scenario: Scenario, controller: str | Controller = "paper") -> SimulationResult:
     """Simulate the closed loop, Eqs. (10), (11), (14), in the image and on the floor.
 
     Parameters
     ----------
     scenario : Scenario
         Gains, camera, speed, initial pose, line and simulation settings.
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`), its parameters the scenario's gains
+        ``K1, K2, K3``; the paper's Eq. (14) by default. A law without a Lyapunov candidate
+        records V as NaN (:func:`.casadi_model.image_closed_loop`).
 
     Returns
     -------
@@ -610,16 +627,17 @@ def simulate(scenario: Scenario) -> SimulationResult:
     >>> str(summary.status), summary.settling_time
     ('ok', 7.32)
     """
+    law = line_law(controller)
     t = np.linspace(0.0, (scenario.n_samples - 1) * scenario.dt, scenario.n_samples)
     p = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
     line = [*scenario.line_point, scenario.line_angle, scenario.spacing]
     c0 = np.array(initial_coefficients(scenario))
     image_c, st_i, msg_i = integrate(
-        casadi_model.image_closed_loop(), c0, [p], t, scenario.rtol, scenario.atol
+        casadi_model.image_closed_loop(law), c0, [p], t, scenario.rtol, scenario.atol
     )
     q0 = np.array([scenario.x0, scenario.y0, scenario.theta0])
     q, st_w, msg_w = integrate(
-        casadi_model.world_closed_loop(), q0, [p, line], t, scenario.rtol, scenario.atol
+        casadi_model.world_closed_loop(law), q0, [p, line], t, scenario.rtol, scenario.atol
     )
     n = min(image_c.shape[1], q.shape[1])
     status = Status.OK if st_i == st_w == Status.OK else Status.INTEGRATION_FAILED
@@ -627,12 +645,13 @@ def simulate(scenario: Scenario) -> SimulationResult:
         m for m in (msg_i and f"image model: {msg_i}", msg_w and f"world model: {msg_w}") if m
     )
     image_c, q, t = image_c[:, :n], q[:, :n], t[:n]
-    meas = casadi_model.camera_measurement().map(n)
+    meas = casadi_model.camera_measurement(law).map(n)
     c_w, w, V = (
         np.asarray(v.full(), dtype=float)
         for v in meas(q, ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(line), 1, n))
     )
-    states = np.vstack([q, c_w, w, V])
+    no_candidate = bool(np.isnan(V).all()) and law.lyapunov is None
+    states = np.vstack([q, c_w, w] if no_candidate else [q, c_w, w, V])
     along, across, rel_theta = scenario.to_line_frame(q[0], q[1], q[2])
     end = domain_end(rel_theta, image_c, states)
     if end < n:
@@ -662,6 +681,7 @@ def simulate(scenario: Scenario) -> SimulationResult:
         image_c=image_c[:, sl],
         status=status,
         message=message,
+        controller=law,
     )
 
 
@@ -673,7 +693,8 @@ def write_csv(result: SimulationResult, path: Path) -> None:
     result : SimulationResult
         The run.
     path : pathlib.Path
-        The file; written atomically, 12 significant digits, ``\\n`` endings.
+        The file; written atomically, 12 significant digits, ``\\n`` endings; the V column
+        is ``nan`` throughout for a law without a Lyapunov candidate.
     """
     along, offset, heading = result.scenario.to_line_frame(result.x, result.y, result.theta)
     cols = [
@@ -690,7 +711,8 @@ def write_csv(result: SimulationResult, path: Path) -> None:
         heading,
     ]
     data = np.vstack(cols)
-    if not np.isfinite(data).all():
+    checked = data if not np.isnan(result.V).all() else np.delete(data, CSV_COLUMNS.index("V"), 0)
+    if not np.isfinite(checked).all():
         raise ValueError("refusing to write a non-finite value to the trajectory CSV")
     lines = [",".join(CSV_COLUMNS)]
     lines += [",".join(f"{v:.12g}" for v in row) for row in data.T]

@@ -53,6 +53,7 @@ __all__ = [
     "lyapunov_derivative",
     "lyapunov_function",
     "perturbed_control_law",
+    "perturbed_law",
 ]
 
 _C = sp.Matrix([c1, c3])
@@ -219,7 +220,34 @@ def perturbed_control_law() -> sp.Expr:
     >>> perturbed_control_law().subs({kappa: 1, omega_max: sp.oo}) == control_law()
     True
     """
-    calibrated = control_law().subs(f, kappa * f)
+    return perturbed_law(control_law())
+
+
+def perturbed_law(law: sp.Expr) -> sp.Expr:
+    r"""Any law of the line as a robot computes it: the perturbation of Eq. (14) applied to ``law``.
+
+    The same two changes :func:`perturbed_control_law` makes to Eq. (14), for a law given as
+    an expression (a registered ``line`` law's ``omega``): the camera's scale is estimated as
+    :math:`\kappa f` (``f -> kappa f`` in the law only, so an estimate
+    :math:`\hat f/\hat h = \kappa f/h` for a law that reads ``f/h``), and the actuator clips
+    the result to :math:`[-\omega_{max}, \omega_{max}]`.
+
+    Parameters
+    ----------
+    law : sympy.Expr
+        The turn rate in ``c1, c3``, the scenario's ``f, h, s`` and the law's parameters.
+
+    Returns
+    -------
+    sympy.Expr
+        ``Min(Max(law(f -> kappa f), -omega_max), omega_max)``.
+
+    Examples
+    --------
+    >>> perturbed_law(K2 * c1 + K3 * f * c3 / h).subs({kappa: 2, omega_max: sp.oo})
+    K2*c1 + 2*K3*c3*f/h
+    """
+    calibrated = law.subs(f, kappa * f)
     return sp.Min(sp.Max(calibrated, -omega_max), omega_max)
 
 
