@@ -8,10 +8,18 @@ equilibrium stays :math:`c = 0`, and the linearisation keeps
 the loop is locally stable for every :math:`\kappa > 0`, with
 :math:`\zeta_\kappa = \zeta/\sqrt\kappa`. Simulations over :math:`\kappa` check
 convergence from the scenario's initial state.
+
+Another line law (``controller=``) is perturbed the same way, ``f -> kappa f`` in the law only
+(:func:`..symbolic.lyapunov.perturbed_law`): its linearisation :func:`calibration_jacobian` and
+its runs are computed from its declaration, and the range of ``kappa`` over which that
+linearisation is stable is bisected (:attr:`CalibrationStudy.linear_stable_from`); the closed
+forms above (:func:`calibration_symbolic`) are Eq. (14)'s and are reported for the paper's law
+only.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -19,9 +27,11 @@ import numpy as np
 import sympy as sp
 
 from ..numeric.bisection import Margin, refine_margin
+from ..numeric.linear_forms import line_law
 from ..numeric.scenario import Scenario
 from ..records import Record
 from ..symbolic import kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 from .config import RobustnessConfig, space
 from .continuous import LoopFigures, continuous_verdict, loop_figures, settles_within_horizon
@@ -30,6 +40,7 @@ __all__ = [
     "CalibrationRow",
     "CalibrationStudy",
     "calibration_analysis",
+    "calibration_jacobian",
     "calibration_symbolic",
 ]
 
@@ -71,6 +82,33 @@ def calibration_symbolic() -> dict[str, sp.Expr]:
     }
 
 
+def calibration_jacobian(controller: str | Controller = "paper") -> sp.Matrix:
+    r"""The linearisation at ``c = 0`` of Eq. (11) closed by a law with the estimate ``kappa f``.
+
+    The law (Eq. 14 by default) with ``f -> kappa f`` in the law only (the plant, Eq. 11,
+    keeps the true ``f``), unclipped (:func:`..symbolic.lyapunov.perturbed_law` with
+    ``omega_max = oo``); for Eq. (14) it equals ``calibration_symbolic()["A"]``.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`).
+
+    Returns
+    -------
+    sympy.Matrix
+        2x2, in ``kappa, K1, K2, K3, f, h, s``.
+    """
+    return _calibration_jacobian(line_law(controller))
+
+
+@cache
+def _calibration_jacobian(law: Controller) -> sp.Matrix:
+    perturbed = lyapunov.perturbed_law(law.omega).subs(omega_max, sp.oo)
+    loop = kinematics.image_dynamics().subs(omega, perturbed)
+    return loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0}).applyfunc(sp.simplify)
+
+
 @dataclass(frozen=True)
 class CalibrationRow(Record):
     """One calibration ratio: linear damping and the nonlinear run (Eqs. 11, 14).
@@ -80,7 +118,8 @@ class CalibrationRow(Record):
     kappa : float
         ``(f^/h^)/(f/h)``.
     zeta : float
-        Linear damping ratio ``zeta / sqrt(kappa)``.
+        Linear damping ratio ``zeta / sqrt(kappa)`` (another law's: ``-tr A / (2 sqrt(det A))``
+        of :func:`calibration_jacobian`, NaN where ``det A <= 0``).
     max_re_pole : float
         Largest real part of the linearisation's poles.
     run : LoopFigures
@@ -104,8 +143,9 @@ class CalibrationStudy(Record):
 
     Attributes
     ----------
-    symbolic : dict
-        :func:`calibration_symbolic` as sympy strings.
+    symbolic : dict or None
+        :func:`calibration_symbolic` as sympy strings; None for a law other than Eq. (14)
+        (those closed forms are Eq. 14's).
     rows : tuple of CalibrationRow
         One per ``kappa`` of the config.
     kappa_converged : tuple of float or None
@@ -118,14 +158,36 @@ class CalibrationStudy(Record):
         horizon, bisected (the grid's figure beside it).
     settles_up_to : Margin
         The largest such ``kappa``.
+    linear_stable_from, linear_stable_up_to : Margin or None
+        For a law other than Eq. (14): the smallest and the largest ``kappa`` of the grid at
+        which the linearisation (:func:`calibration_jacobian`) is stable, bisected. None for
+        Eq. (14), stable for every ``kappa > 0`` in closed form (``symbolic``); a None is left
+        out of :meth:`to_json`.
     """
 
-    symbolic: dict[str, str]
+    symbolic: dict[str, str] | None
     rows: tuple[CalibrationRow, ...]
     kappa_converged: tuple[float, float] | None
     all_converged: bool
     settles_from: Margin
     settles_up_to: Margin
+    linear_stable_from: Margin | None = None
+    linear_stable_up_to: Margin | None = None
+
+    def to_json(self) -> dict:
+        """The study as JSON data (:meth:`..records.Record.to_json`), without a None linear margin.
+
+        Returns
+        -------
+        dict
+            One key per field; ``linear_stable_from`` and ``linear_stable_up_to`` only where
+            they are defined (a law other than Eq. 14).
+        """
+        out = super().to_json()
+        for key in ("linear_stable_from", "linear_stable_up_to"):
+            if getattr(self, key) is None:
+                del out[key]
+        return out
 
     def plot(self):
         """Settling time, overshoot of ``y`` and linear damping against ``kappa`` (Eqs. 11, 14).
@@ -156,7 +218,9 @@ class CalibrationStudy(Record):
         return fig
 
 
-def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStudy:
+def calibration_analysis(
+    sc: Scenario, cfg: RobustnessConfig, controller: str | Controller = "paper"
+) -> CalibrationStudy:
     r"""Calibration error :math:`\kappa`: symbolic results and simulations over the range (Eqs. 11, 14, 15).
 
     Parameters
@@ -165,29 +229,43 @@ def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStud
         The loop.
     cfg : RobustnessConfig
         The kappa range.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by
+        default.
 
     Returns
     -------
     CalibrationStudy
-        The symbolic results, and per kappa the linear ``zeta`` and the
-        nonlinear convergence, settling and overshoot of ``y``.
+        The symbolic results (Eq. 14's only), and per kappa the linear ``zeta`` and the
+        nonlinear convergence, settling and overshoot of ``y``; for another law, the
+        bisected range of linear stability.
     """
-    sym = calibration_symbolic()
+    law = line_law(controller)
+    paper = law == lyapunov.PAPER
+    sym = calibration_symbolic() if paper else None
     subs = {K1: sc.K1, K2: sc.K2, K3: sc.K3, f: sc.f, h: sc.h, s: sc.s}
-    A_of_kappa = sp.lambdify(kappa, sym["A"].subs(subs), "numpy")
-    zeta_of_kappa = sp.lambdify(kappa, sym["zeta"].subs(subs), "math")
+    A = sym["A"] if paper else calibration_jacobian(law)
+    A_of_kappa = sp.lambdify(kappa, A.subs(subs), "numpy")
+    if paper:
+        zeta_of_kappa = sp.lambdify(kappa, sym["zeta"].subs(subs), "math")
+    else:
+
+        def zeta_of_kappa(k: float) -> float:
+            An = np.array(A_of_kappa(k), dtype=float)
+            det = float(np.linalg.det(An))
+            return -float(np.trace(An)) / (2 * math.sqrt(det)) if det > 0 else math.nan
 
     def max_re(k: float) -> float:
         return float(np.linalg.eigvals(np.array(A_of_kappa(k), dtype=float)).real.max())
 
     def settles(k: float) -> bool:
-        return settles_within_horizon(sc, kappa=k)
+        return settles_within_horizon(sc, kappa=k, controller=law)
 
     rows = []
     for k in space(cfg.kappa, log=True):
         k = float(k)
         re = max_re(k)
-        run, verdict = continuous_verdict(sc, kappa=k, linear_stable=re < 0)
+        run, verdict = continuous_verdict(sc, kappa=k, linear_stable=re < 0, controller=law)
         rows.append(
             CalibrationRow(
                 kappa=k,
@@ -200,8 +278,27 @@ def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStud
     grid = [r.kappa for r in rows]
     settled = [r.run.settled_in_horizon for r in rows]
     what = f"settles into the band within the {sc.horizon:g} s horizon"
+    linear = {}
+    if not paper:
+        stable = [r.max_re_pole < 0 for r in rows]
+        crit = (
+            "the linearisation (f -> kappa f in the law) has its poles in the open left half-plane"
+        )
+        linear = {
+            "linear_stable_from": refine_margin(
+                lambda k: max_re(k) < 0, grid, log=True, criterion=crit, results=stable
+            ),
+            "linear_stable_up_to": refine_margin(
+                lambda k: max_re(k) < 0,
+                grid,
+                log=True,
+                criterion=crit,
+                results=stable,
+                passes_above=False,
+            ),
+        }
     return CalibrationStudy(
-        symbolic={k: sp.sstr(v) for k, v in sym.items()},
+        symbolic={k: sp.sstr(v) for k, v in sym.items()} if paper else None,
         rows=tuple(rows),
         kappa_converged=(min(ok), max(ok)) if ok else None,
         all_converged=len(ok) == len(rows),
@@ -217,4 +314,5 @@ def calibration_analysis(sc: Scenario, cfg: RobustnessConfig) -> CalibrationStud
             results=settled,
             passes_above=False,
         ),
+        **linear,
     )

@@ -20,6 +20,7 @@ from ..numeric.outcome import Outcome, Verdict
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
+from ..symbolic.controllers import Controller
 
 __all__ = [
     "ContinuousRun",
@@ -51,7 +52,11 @@ class ContinuousRun:
 
 
 def run_continuous(
-    sc: Scenario, *, kappa: float = 1.0, omega_max: float | None = None
+    sc: Scenario,
+    *,
+    kappa: float = 1.0,
+    omega_max: float | None = None,
+    controller: str | Controller = "paper",
 ) -> ContinuousRun:
     """Integrate Eq. (11) closed by the perturbed Eq. (14) from the scenario's initial pose.
 
@@ -63,6 +68,9 @@ def run_continuous(
         Calibration ratio ``(f^/h^)/(f/h)`` of the law.
     omega_max : float, optional
         Saturation of ``omega`` (none by default).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`), perturbed as Eq. (14) is
+        (:func:`..symbolic.lyapunov.perturbed_law`); the paper's by default.
 
     Returns
     -------
@@ -74,7 +82,7 @@ def run_continuous(
     p = [sc.params[sym.name] for sym in casadi_model.PARAMS]
     e = [kappa, math.inf if omega_max is None else omega_max]
     traj, status, _ = simulation.integrate(
-        casadi_model.perturbed_image_closed_loop(),
+        casadi_model.perturbed_image_closed_loop(controller),
         c0,
         [p, e],
         t,
@@ -85,7 +93,11 @@ def run_continuous(
 
 
 def settles_within_horizon(
-    sc: Scenario, *, kappa: float = 1.0, omega_max: float | None = None
+    sc: Scenario,
+    *,
+    kappa: float = 1.0,
+    omega_max: float | None = None,
+    controller: str | Controller = "paper",
 ) -> bool:
     """Whether the perturbed loop (Eqs. 11 + 14) enters the band for good within the horizon.
 
@@ -95,13 +107,16 @@ def settles_within_horizon(
         The loop, its horizon and settling band.
     kappa, omega_max : float
         As in :func:`run_continuous`.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`), perturbed as Eq. (14) is
+        (:func:`..symbolic.lyapunov.perturbed_law`); the paper's by default.
 
     Returns
     -------
     bool
         The run reached its end and settled.
     """
-    run = run_continuous(sc, kappa=kappa, omega_max=omega_max)
+    run = run_continuous(sc, kappa=kappa, omega_max=omega_max, controller=controller)
     return run.status == Status.OK and (
         metrics.settling_time(run.t, run.c, sc.settle_fraction) is not None
     )
@@ -113,6 +128,7 @@ def continuous_verdict(
     kappa: float = 1.0,
     omega_max: float | None = None,
     linear_stable: bool | None = None,
+    controller: str | Controller = "paper",
 ) -> tuple[ContinuousRun, Verdict]:
     """The perturbed loop (Eqs. 11 + 14) over the horizon, and its outcome from a longer look.
 
@@ -124,6 +140,9 @@ def continuous_verdict(
         As in :func:`run_continuous`.
     linear_stable : bool, optional
         Whether its linearisation is stable (evidence for the outcome).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`), perturbed as Eq. (14) is
+        (:func:`..symbolic.lyapunov.perturbed_law`); the paper's by default.
 
     Returns
     -------
@@ -133,7 +152,9 @@ def continuous_verdict(
     runs: dict[float, ContinuousRun] = {}
 
     def run(T: float):
-        r = run_continuous(replace(sc, horizon=T), kappa=kappa, omega_max=omega_max)
+        r = run_continuous(
+            replace(sc, horizon=T), kappa=kappa, omega_max=omega_max, controller=controller
+        )
         runs[T] = r
         return r.t, np.abs(r.c).max(axis=0), r.status
 

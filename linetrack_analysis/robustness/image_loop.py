@@ -18,6 +18,7 @@ from ..numeric import closed_loop
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
+from ..symbolic.controllers import Controller
 from .config import RobustnessConfig
 from .sampled import SampledRun, reference_columns
 from .sampling import SampledFigures, sampled_figures, sampled_verdict
@@ -192,7 +193,12 @@ class ImageLoopStudy(Record):
         return fig
 
 
-def image_loop(sc: Scenario, cfg: RobustnessConfig, frames: int | None = None) -> ImageLoopStudy:
+def image_loop(
+    sc: Scenario,
+    cfg: RobustnessConfig,
+    frames: int | None = None,
+    controller: str | Controller = "paper",
+) -> ImageLoopStudy:
     """Close the loop on rendered images: render, extract (scikit-image), Eq. (6), Eq. (14).
 
     Parameters
@@ -203,6 +209,8 @@ def image_loop(sc: Scenario, cfg: RobustnessConfig, frames: int | None = None) -
         Resolution, pixel size, frame rate, latency, seed.
     frames : int, optional
         Limit the run (for tests); default: the whole horizon.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -227,8 +235,11 @@ def image_loop(sc: Scenario, cfg: RobustnessConfig, frames: int | None = None) -
         cfg.delay_frames,
         measure_factory=new_measure,
         max_look=get_default("robustness.image_max_look"),
+        controller=controller,
     )
-    ideal, ideal_verdict = sampled_verdict(run_sc, cfg.frame_rate, cfg.delay_frames)
+    ideal, ideal_verdict = sampled_verdict(
+        run_sc, cfg.frame_rate, cfg.delay_frames, controller=controller
+    )
     n = min(img_run.frames, ideal.frames)
     return ImageLoopStudy(
         status=img_run.status,

@@ -20,6 +20,7 @@ from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import Record
 from ..symbolic import geometry
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import u1, u2, v1, v2
 from .config import RobustnessConfig
 from .sampled import Camera, measure_pose, reference_columns
@@ -73,7 +74,9 @@ class MeasurementStudy(Record):
     undefined: dict[str, str]
 
 
-def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStudy:
+def measurement_analysis(
+    sc: Scenario, cfg: RobustnessConfig, controller: str | Controller = "paper"
+) -> MeasurementStudy:
     """Noise, quantisation and field of view on the points of Eq. (6), open and closed loop.
 
     Parameters
@@ -82,6 +85,9 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
         The loop.
     cfg : RobustnessConfig
         Camera resolution, pixel size, noise, frame rate, latency and draws.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default (the
+        open-loop spread of Eq. 6 does not depend on it).
 
     Returns
     -------
@@ -103,8 +109,12 @@ def measurement_analysis(sc: Scenario, cfg: RobustnessConfig) -> MeasurementStud
         [measure_pose(on_line, sc, noisy, rng) for _ in range(cfg.monte_carlo_draws)]
     )
     camera = Camera(noise_px=cfg.noise_px, pixel_size=cfg.pixel_size, resolution=cfg.resolution)
-    run, verdict = sampled_verdict(sc, cfg.frame_rate, 0, camera=camera, seed=cfg.seed)
-    late = sampled_verdict(sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed)
+    run, verdict = sampled_verdict(
+        sc, cfg.frame_rate, 0, camera=camera, seed=cfg.seed, controller=controller
+    )
+    late = sampled_verdict(
+        sc, cfg.frame_rate, cfg.delay_frames, camera=camera, seed=cfg.seed, controller=controller
+    )
     half_t = run.t >= sc.horizon / 2
     in_view = run.status == Status.OK
     why = ""

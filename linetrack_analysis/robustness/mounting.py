@@ -6,6 +6,11 @@ The unchanged controller settles where :math:`\dot y = s\sin\theta = 0` and
 :math:`y^* = -K_2 h^2 \sin\psi / (K_3 f^2 s)`; stability comes from the
 Jacobian of :math:`(\dot y, \dot\theta)` at that point. The pose here is
 relative to the line (the line is ``y = 0``).
+
+Another line law (``controller=``) is mounted the same way: its equilibria and their
+stability come from its declaration; the closed form of the yaw bias
+(:func:`mounting_symbolic`) is Eq. (14)'s, and for another law the bias per degree is the
+slope of its computed equilibria (a central difference at ``psi = +-1e-4`` rad).
 """
 
 from __future__ import annotations
@@ -18,9 +23,11 @@ import numpy as np
 import sympy as sp
 
 from ..defaults import get_default
+from ..numeric.linear_forms import line_law
 from ..numeric.scenario import Scenario
 from ..records import Record
 from ..symbolic import geometry, kinematics, lyapunov
+from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s, theta, y
 from .config import RobustnessConfig, space
 
@@ -38,10 +45,14 @@ _d, _psi, _tau = sp.symbols("d psi tau", real=True)
 
 
 @cache
-def _mounted_functions():
+def _mounted_functions(controller: Controller = lyapunov.PAPER):
     k1, k3 = geometry.mounted_line(_d, _psi, _tau)
     calibrated = {kappa: 1, omega_max: sp.oo}  # the same perturbed law, mounting its only error
-    law = lyapunov.perturbed_control_law().subs(calibrated).subs({c1: k1, c3: k3})
+    if controller == lyapunov.PAPER:
+        perturbed = lyapunov.perturbed_control_law()
+    else:
+        perturbed = lyapunov.perturbed_law(controller.omega)
+    law = perturbed.subs(calibrated).subs({c1: k1, c3: k3})
     rates = sp.Matrix([kinematics.unicycle()[1], law])  # d/dt (y, theta) with omega = law
     J = rates.jacobian(sp.Matrix([y, theta]))
     args = (y, theta, _d, _psi, _tau, K1, K2, K3, f, h, s)
@@ -132,7 +143,12 @@ class MountingEquilibrium(Record):
 
 
 def mounting_equilibrium(
-    sc: Scenario, d: float, psi: float, tau: float, error: float = 0.0
+    sc: Scenario,
+    d: float,
+    psi: float,
+    tau: float,
+    error: float = 0.0,
+    controller: str | Controller = "paper",
 ) -> MountingEquilibrium:
     """Where the unchanged controller settles with a mounting error, and whether it is stable (Eqs. 10, 14).
 
@@ -144,6 +160,8 @@ def mounting_equilibrium(
         Offset [m], yaw and tilt errors [rad].
     error : float
         The value to label the result with (in the study's unit).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -153,7 +171,7 @@ def mounting_equilibrium(
     """
     from scipy.optimize import brentq
 
-    law, jac = _mounted_functions()
+    law, jac = _mounted_functions(line_law(controller))
     pars = (d, psi, tau, sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s)
 
     def g(yv: float) -> float:
@@ -190,16 +208,18 @@ class MountingStudy(Record):
         Over ``tilt_deg`` [deg].
     offset : tuple of MountingEquilibrium
         Over ``offset_m`` [m].
-    symbolic : dict
-        ``y_star`` and ``dy_dpsi`` of :func:`mounting_symbolic`, as strings.
+    symbolic : dict or None
+        ``y_star`` and ``dy_dpsi`` of :func:`mounting_symbolic`, as strings; None for a law
+        other than Eq. (14) (the closed form is Eq. 14's).
     yaw_bias_per_degree_m : float
-        ``dy*/dpsi`` at ``psi = 0``, per degree [m].
+        ``dy*/dpsi`` at ``psi = 0``, per degree [m] (another law's: the central difference of
+        its equilibria at ``psi = +-1e-4`` rad; NaN where one is missing).
     """
 
     yaw: tuple[MountingEquilibrium, ...]
     tilt: tuple[MountingEquilibrium, ...]
     offset: tuple[MountingEquilibrium, ...]
-    symbolic: dict[str, str]
+    symbolic: dict[str, str] | None
     yaw_bias_per_degree_m: float
 
     def plot(self):
@@ -233,7 +253,9 @@ class MountingStudy(Record):
         return fig
 
 
-def mounting_analysis(sc: Scenario, cfg: RobustnessConfig) -> MountingStudy:
+def mounting_analysis(
+    sc: Scenario, cfg: RobustnessConfig, controller: str | Controller = "paper"
+) -> MountingStudy:
     """Equilibria and their stability over the config's yaw, tilt and offset ranges (Eqs. 3-5, 10, 14).
 
     Parameters
@@ -242,12 +264,15 @@ def mounting_analysis(sc: Scenario, cfg: RobustnessConfig) -> MountingStudy:
         The loop.
     cfg : RobustnessConfig
         ``yaw_deg``, ``tilt_deg``, ``offset_m``.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
     MountingStudy
         One equilibrium per value, and the yaw bias in closed form.
     """
+    law = line_law(controller)
     deg = math.pi / 180
     studies = {}
     for name, rng, to_args in (
@@ -256,9 +281,14 @@ def mounting_analysis(sc: Scenario, cfg: RobustnessConfig) -> MountingStudy:
         ("offset", cfg.offset_m, lambda v: (v, 0.0, 0.0)),
     ):
         studies[name] = tuple(
-            mounting_equilibrium(sc, *to_args(float(v)), error=float(v))
+            mounting_equilibrium(sc, *to_args(float(v)), error=float(v), controller=law)
             for v in space(rng, log=False)
         )
+    if law != lyapunov.PAPER:
+        step = 1e-4
+        ends = [mounting_equilibrium(sc, 0.0, v, 0.0, controller=law).y_star for v in (-step, step)]
+        slope = math.nan if None in ends else (ends[1] - ends[0]) / (2 * step)
+        return MountingStudy(**studies, symbolic=None, yaw_bias_per_degree_m=slope * deg)
     sym = mounting_symbolic()
     return MountingStudy(
         **studies,

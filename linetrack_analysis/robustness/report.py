@@ -9,8 +9,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..defaults import get_default
+from ..numeric.linear_forms import line_law
 from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
+from ..symbolic import lyapunov
+from ..symbolic.controllers import Controller
 from .calibration import CalibrationStudy, calibration_analysis
 from .config import RobustnessConfig
 from .image_loop import ImageLoopStudy, image_loop
@@ -57,6 +60,8 @@ class RobustnessReport(Record):
         One row per effect.
     config : RobustnessConfig
         The settings used.
+    controller : Controller
+        The line law studied (the paper's Eq. 14 by default); not in the JSON.
     """
 
     calibration: CalibrationStudy
@@ -67,6 +72,7 @@ class RobustnessReport(Record):
     image_loop: ImageLoopStudy
     table: tuple[MarginRow, ...]
     config: RobustnessConfig = field(metadata=INTERNAL)
+    controller: Controller = field(default=lyapunov.PAPER, metadata=INTERNAL)
 
     def plots(self) -> list[tuple[str, object]]:
         """Each study's figure with its file name (no equation).
@@ -98,6 +104,7 @@ def margin_table(
     sat: SaturationStudy,
     img: ImageLoopStudy,
     cfg: RobustnessConfig,
+    controller: str | Controller = "paper",
 ) -> tuple[MarginRow, ...]:
     """The table of margins, one row per effect (no equation).
 
@@ -107,6 +114,9 @@ def margin_table(
         The six studies.
     cfg : RobustnessConfig
         The settings (for the ranges quoted).
+    controller : str or Controller
+        The line law studied: the paper's Eq. (14) (and its Lyapunov proof) by default;
+        for another law the calibration row quotes its bisected range of linear stability.
 
     Returns
     -------
@@ -118,6 +128,10 @@ def margin_table(
     m = samp.margins
     late = samp.nonlinear_one_frame_more if m.max_stable_delay_frames == 0 else None
     period_ms = 1000.0 / cfg.frame_rate
+    if line_law(controller) == lyapunov.PAPER:
+        proof = "; the Lyapunov proof needs kappa = 1"
+    else:
+        proof = f"; linearisation stable for kappa {_linear_range(cal)}"
     return (
         MarginRow(
             "calibration ratio kappa (estimated f/h over the true f/h)",
@@ -131,7 +145,7 @@ def margin_table(
             )
             + f"; outcome converged for kappa in "
             f"{f'[{kc[0]:.3g}, {kc[1]:.3g}]' if kc else 'none'} of the grid "
-            f"{cfg.kappa[0]:g}..{cfg.kappa[1]:g}; the Lyapunov proof needs kappa = 1",
+            f"{cfg.kappa[0]:g}..{cfg.kappa[1]:g}{proof}",
         ),
         MarginRow(
             "camera yaw error",
@@ -183,6 +197,18 @@ def margin_table(
             f"{_g(img.max_abs_diff_c)} in {img.frames} frames",
         ),
     )
+
+
+def _linear_range(cal: CalibrationStudy) -> str:
+    """The range of ``kappa`` of a law's stable linearisation, in words (another law than Eq. 14)."""
+    lo, hi = cal.linear_stable_from, cal.linear_stable_up_to
+    if lo is None or hi is None or lo.value is None or hi.value is None:
+        return "nowhere on the grid"
+
+    def end(m) -> str:
+        return f"{m.value:.3g}" + (" (the grid's end)" if m.bracket is None else " (bisected)")
+
+    return f"from {end(lo)} up to {end(hi)}"
 
 
 def _pole_text(z) -> str:
@@ -253,6 +279,27 @@ def verdicts(rep: RobustnessReport) -> list[str]:
     late_noise = meas.with_latency.outcome
     limit = ": latency, not noise, is the limit" if noise_only and late_noise != "converged" else ""
     bias = abs(mount.yaw_bias_per_degree_m)
+    paper = rep.controller == lyapunov.PAPER
+    if paper:
+        calib = (
+            f"**Calibration**: locally stable for every kappa > 0, but the Lyapunov proof covers "
+            f"only kappa = 1; the run settles within {cal.settles_from.horizon:g} s for kappa "
+            f"{_margin_text(cal.settles_from)}."
+        )
+        no_bias = "**Mounting**: offset and tilt leave no bias; "
+    else:
+        calib = (
+            f"**Calibration**: the linearisation is stable for kappa {_linear_range(cal)}; the "
+            f"run settles within {cal.settles_from.horizon:g} s for kappa "
+            f"{_margin_text(cal.settles_from)}."
+        )
+        found = [r.y_star for r in (*mount.offset, *mount.tilt) if r.y_star is not None]
+        worst = max((abs(v) for v in found), default=None)
+        no_bias = (
+            "**Mounting**: offset and tilt leave no bias; "
+            if worst is not None and worst <= 1e-9
+            else f"**Mounting**: offset and tilt leave a bias of up to {_g(worst)} m in y; "
+        )
     out = [
         latency,
         f"**Measurement**: {cfg.noise_px:g} px of noise alone (no latency) leaves a steady spread of "
@@ -264,10 +311,8 @@ def verdicts(rep: RobustnessReport) -> list[str]:
         f"pixels is {img.outcome.outcome} (records up to {img.outcome.look_horizon:g} s; the ideal "
         f"camera: {img.ideal_outcome.outcome}); it follows the ideal loop to "
         f"{_g(img.max_abs_diff_c)} in c over {img.frames} frames.",
-        f"**Calibration**: locally stable for every kappa > 0, but the Lyapunov proof covers only "
-        f"kappa = 1; the run settles within {cal.settles_from.horizon:g} s for kappa "
-        f"{_margin_text(cal.settles_from)}.",
-        "**Mounting**: offset and tilt leave no bias; "
+        calib,
+        no_bias
         + (
             f"a yaw error leaves {100 * bias:.3g} cm of lateral bias per degree, so the claim "
             f"fails for yaw."
@@ -307,6 +352,7 @@ def run_all(
     *,
     image_frames: int | None = None,
     progress: Callable[[str], None] | None = None,
+    controller: str | Controller = "paper",
 ) -> RobustnessReport:
     """Every effect, with its margin, for ``linetrack robustness`` (Eqs. 6, 10-16 perturbed).
 
@@ -320,24 +366,30 @@ def run_all(
         Limit the image-based loop (default: the whole horizon).
     progress : callable, optional
         Called with each study's name once it is done (a progress bar's hook).
+    controller : str or Controller
+        The line law studied (:func:`..numeric.linear_forms.line_law`), its parameters the
+        scenario's gains ``K1, K2, K3``; the paper's Eq. (14) by default. Each study takes it;
+        the closed forms that are Eq. (14)'s (calibration's and mounting's ``symbolic``) are
+        left out (None) for another law.
 
     Returns
     -------
     RobustnessReport
         The six studies and the table of margins.
     """
+    law = line_law(controller)
     done = progress or (lambda _name: None)
-    cal = calibration_analysis(sc, cfg)
+    cal = calibration_analysis(sc, cfg, law)
     done("calibration")
-    mount = mounting_analysis(sc, cfg)
+    mount = mounting_analysis(sc, cfg, law)
     done("mounting")
-    meas = measurement_analysis(sc, cfg)
+    meas = measurement_analysis(sc, cfg, law)
     done("measurement")
-    samp = sampling_analysis(sc, cfg)
+    samp = sampling_analysis(sc, cfg, law)
     done("sampling")
-    sat = saturation_analysis(sc, cfg)
+    sat = saturation_analysis(sc, cfg, law)
     done("saturation")
-    img = image_loop(sc, cfg, image_frames)
+    img = image_loop(sc, cfg, image_frames, law)
     done("image loop")
     return RobustnessReport(
         calibration=cal,
@@ -346,6 +398,7 @@ def run_all(
         sampling=samp,
         saturation=sat,
         image_loop=img,
-        table=margin_table(cal, mount, meas, samp, sat, img, cfg),
+        table=margin_table(cal, mount, meas, samp, sat, img, cfg, law),
         config=cfg,
+        controller=law,
     )

@@ -24,9 +24,11 @@ import numpy as np
 
 from ..defaults import get_default
 from ..numeric import closed_loop
+from ..numeric.linear_forms import line_law
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
+from ..symbolic.controllers import Controller
 
 __all__ = ["Camera", "SampledRun", "measure_pose", "reference_columns", "simulate_sampled"]
 
@@ -165,6 +167,7 @@ def simulate_sampled(
     omega_max: float | None = None,
     seed: int = 0,
     measure: Callable[[np.ndarray], tuple[float, float] | None] | None = None,
+    controller: str | Controller = "paper",
 ) -> SampledRun:
     """The loop at a camera's frame rate: Eq. (6) measured, Eq. (14) held, Eq. (10) exact in between.
 
@@ -184,12 +187,16 @@ def simulate_sampled(
         Noise seed.
     measure : callable, optional
         ``measure(q) -> (c1, c3) or None`` replacing the built-in camera.
+    controller : str or Controller
+        The line law computed each frame (:func:`..numeric.linear_forms.line_law`), its
+        parameters the scenario's gains; the paper's Eq. (14) by default.
 
     Returns
     -------
     SampledRun
         Frames, poses, measurements, inputs and the status.
     """
+    law = line_law(controller)
     camera = camera or Camera()
     step = 1.0 / frame_rate
     n = round(sc.horizon * frame_rate)
@@ -206,7 +213,7 @@ def simulate_sampled(
             status = Status.LOST_LINE
             break
         w = closed_loop.control_law(
-            meas[0], meas[1], sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s, omega_max=limit
+            meas[0], meas[1], sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s, omega_max=limit, controller=law
         )
         queue.append(w)
         w_apply = queue.pop(0)

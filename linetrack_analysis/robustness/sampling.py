@@ -19,10 +19,12 @@ import numpy as np
 from ..defaults import get_default
 from ..numeric import linearization, metrics, outcome
 from ..numeric.bisection import bisect_boundary
+from ..numeric.linear_forms import line_law
 from ..numeric.outcome import Outcome, Verdict
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import Record
+from ..symbolic.controllers import Controller
 from .config import RobustnessConfig
 from .sampled import Camera, SampledRun, simulate_sampled
 
@@ -44,7 +46,7 @@ __all__ = [
 ]
 
 
-def discrete_loop(sc: Scenario, period: float, delay: int):
+def discrete_loop(sc: Scenario, period: float, delay: int, controller: str | Controller = "paper"):
     """The linearised Eqs. (11) + (14) sampled at ``period`` with ``delay`` frames of latency.
 
     Parameters
@@ -55,6 +57,8 @@ def discrete_loop(sc: Scenario, period: float, delay: int):
         The frame period [s].
     delay : int
         Frames between a measurement and the input computed from it.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -63,7 +67,7 @@ def discrete_loop(sc: Scenario, period: float, delay: int):
     """
     import control as ct
 
-    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
+    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s), controller)
     plant = ct.sample_system(ct.ss(A0, B, np.eye(2), np.zeros((2, 1))), period, method="zoh")
     Ad, Bd = np.asarray(plant.A), np.asarray(plant.B)
     n = 2 + delay
@@ -79,7 +83,9 @@ def discrete_loop(sc: Scenario, period: float, delay: int):
     return ct.ss(M, np.zeros((n, 1)), np.eye(n), np.zeros((n, 1)), period)
 
 
-def delayed_loop_matrix(sc: Scenario, period: float, delay_s: float) -> np.ndarray:
+def delayed_loop_matrix(
+    sc: Scenario, period: float, delay_s: float, controller: str | Controller = "paper"
+) -> np.ndarray:
     r"""The linearised Eqs. (11) + (14) sampled at ``period`` with a latency of ``delay_s`` seconds.
 
     The input computed from frame ``k`` acts from ``kT + tau`` on. With
@@ -97,6 +103,8 @@ def delayed_loop_matrix(sc: Scenario, period: float, delay_s: float) -> np.ndarr
         The frame period [s].
     delay_s : float
         The latency [s], ``>= 0``.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -105,7 +113,7 @@ def delayed_loop_matrix(sc: Scenario, period: float, delay_s: float) -> np.ndarr
     """
     from scipy.linalg import expm
 
-    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
+    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s), controller)
 
     def hold(t: float) -> tuple[np.ndarray, np.ndarray]:
         aug = np.zeros((3, 3))
@@ -133,7 +141,9 @@ def delayed_loop_matrix(sc: Scenario, period: float, delay_s: float) -> np.ndarr
     return M
 
 
-def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
+def max_stable_delay_seconds(
+    sc: Scenario, frame_rate: float, controller: str | Controller = "paper"
+) -> float | None:
     """The largest stable latency in seconds of the sampled, linearised Eqs. (11) + (14), bisected.
 
     Parameters
@@ -142,6 +152,8 @@ def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
         The loop.
     frame_rate : float
         Frames per second.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -151,13 +163,14 @@ def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
         one frame more (:func:`delayed_loop_matrix`); None when the loop is
         unstable even without delay.
     """
+    law = line_law(controller)
     period = 1.0 / frame_rate
-    frames = max_stable_delay(sc, frame_rate)
+    frames = max_stable_delay(sc, frame_rate, law)
     if frames is None:
         return None
 
     def stable(tau: float) -> bool:
-        return stable_with_latency(sc, period, tau)
+        return stable_with_latency(sc, period, tau, law)
 
     lo, hi = frames * period, (frames + 1) * period
     if stable(hi):  # stable at the search limit of max_stable_delay
@@ -166,7 +179,9 @@ def max_stable_delay_seconds(sc: Scenario, frame_rate: float) -> float | None:
     return ok
 
 
-def stable_with_latency(sc: Scenario, period: float, delay_s: float) -> bool:
+def stable_with_latency(
+    sc: Scenario, period: float, delay_s: float, controller: str | Controller = "paper"
+) -> bool:
     """Whether the sampled, linearised Eqs. (11) + (14) with ``delay_s`` seconds of latency is stable.
 
     One stability check: every eigenvalue of :func:`delayed_loop_matrix`
@@ -181,17 +196,21 @@ def stable_with_latency(sc: Scenario, period: float, delay_s: float) -> bool:
         The frame period [s].
     delay_s : float
         The latency [s], ``>= 0``.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
     bool
         Asymptotically stable.
     """
-    M = delayed_loop_matrix(sc, period, delay_s)
+    M = delayed_loop_matrix(sc, period, delay_s, controller)
     return bool(np.max(np.abs(np.linalg.eigvals(M))) < 1)
 
 
-def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
+def stable_sampled(
+    sc: Scenario, period: float, delay: int, controller: str | Controller = "paper"
+) -> bool:
     """Whether the sampled, delayed, linearised Eqs. (11) + (14) is asymptotically stable.
 
     Parameters
@@ -202,6 +221,8 @@ def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
         The frame period [s].
     delay : int
         Latency in frames.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -210,10 +231,12 @@ def stable_sampled(sc: Scenario, period: float, delay: int) -> bool:
     """
     import control as ct
 
-    return bool(np.max(np.abs(ct.poles(discrete_loop(sc, period, delay)))) < 1.0)
+    return bool(np.max(np.abs(ct.poles(discrete_loop(sc, period, delay, controller)))) < 1.0)
 
 
-def max_stable_delay(sc: Scenario, frame_rate: float) -> int | None:
+def max_stable_delay(
+    sc: Scenario, frame_rate: float, controller: str | Controller = "paper"
+) -> int | None:
     """The largest whole-frame latency the linearised sampled Eqs. (11) + (14) tolerates.
 
     The loop (11) + (14) has one gain crossover, so a latency that keeps it
@@ -231,6 +254,8 @@ def max_stable_delay(sc: Scenario, frame_rate: float) -> int | None:
         The loop.
     frame_rate : float
         Frames per second.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -238,33 +263,36 @@ def max_stable_delay(sc: Scenario, frame_rate: float) -> int | None:
         Frames (searched up to ``robustness.max_delay_frames``: that value
         means "at least"); None when the loop is unstable even without delay.
     """
+    law = line_law(controller)
     period = 1.0 / frame_rate
-    if not stable_sampled(sc, period, 0):
+    if not stable_sampled(sc, period, 0, law):
         return None
     top = int(get_default("robustness.max_delay_frames"))
     ok, bad = 0, 1
-    while bad <= top and stable_sampled(sc, period, bad):
+    while bad <= top and stable_sampled(sc, period, bad, law):
         ok, bad = bad, 2 * bad
     if bad > top:
-        if ok == top or stable_sampled(sc, period, top):
+        if ok == top or stable_sampled(sc, period, top, law):
             return top
         bad = top
     while bad - ok > 1:  # stable at ok, unstable at bad
         mid = (ok + bad) // 2
-        if stable_sampled(sc, period, mid):
+        if stable_sampled(sc, period, mid, law):
             ok = mid
         else:
             bad = mid
     return ok
 
 
-def min_stable_frame_rate(sc: Scenario) -> float | None:
+def min_stable_frame_rate(sc: Scenario, controller: str | Controller = "paper") -> float | None:
     """The lowest frame rate at which the linearised sampled Eqs. (11) + (14) is stable (no delay).
 
     Parameters
     ----------
     sc : Scenario
         The loop.
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -275,19 +303,22 @@ def min_stable_frame_rate(sc: Scenario) -> float | None:
         and not at the boundary itself, where a pole lies on the unit circle
         (:func:`boundary_pole`). So the loop needs *more* than the boundary rate.
     """
+    law = line_law(controller)
     lo, hi = get_default("robustness.frame_rate_bracket")
-    if not stable_sampled(sc, 1 / hi, 0):
+    if not stable_sampled(sc, 1 / hi, 0, law):
         return None
     for _ in range(get_default("robustness.frame_rate_bisections")):
         mid = math.sqrt(lo * hi)
-        if stable_sampled(sc, 1 / mid, 0):
+        if stable_sampled(sc, 1 / mid, 0, law):
             hi = mid
         else:
             lo = mid
     return hi
 
 
-def boundary_pole(sc: Scenario, frame_rate: float) -> tuple[float, float]:
+def boundary_pole(
+    sc: Scenario, frame_rate: float, controller: str | Controller = "paper"
+) -> tuple[float, float]:
     """The pole of largest modulus of the linearised sampled Eqs. (11) + (14) at a frame rate.
 
     At the rate :func:`min_stable_frame_rate` returns, this is the pole that crosses the unit
@@ -300,6 +331,8 @@ def boundary_pole(sc: Scenario, frame_rate: float) -> tuple[float, float]:
         The loop.
     frame_rate : float
         Frames per second (no delay).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -308,7 +341,7 @@ def boundary_pole(sc: Scenario, frame_rate: float) -> tuple[float, float]:
     """
     import control as ct
 
-    poles = ct.poles(discrete_loop(sc, 1.0 / frame_rate, 0))
+    poles = ct.poles(discrete_loop(sc, 1.0 / frame_rate, 0, controller))
     z = complex(poles[int(np.argmax(np.abs(poles)))])
     return (z.real, z.imag)
 
@@ -357,6 +390,7 @@ def sampled_verdict(
     seed: int = 0,
     measure_factory: Callable[[], Callable] | None = None,
     max_look: float | None = None,
+    controller: str | Controller = "paper",
 ) -> tuple[SampledRun, Verdict]:
     """The sampled loop (Eqs. 6, 10, 14) over the scenario's horizon, and its outcome from a longer look.
 
@@ -383,12 +417,15 @@ def sampled_verdict(
         Called once per record for a fresh ``measure(q)`` (replacing the camera).
     max_look : float, optional
         The longest record in horizons (default ``outcome.max_look``).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
     tuple
         ``(run over the horizon, verdict)``.
     """
+    law = line_law(controller)
     runs: dict[float, SampledRun] = {}
 
     def run(T: float):
@@ -400,6 +437,7 @@ def sampled_verdict(
             camera=camera,
             seed=seed,
             measure=measure,
+            controller=law,
         )
         runs[T] = r
         amp = np.abs(r.c).max(axis=1) if r.frames else np.zeros(0)
@@ -409,7 +447,7 @@ def sampled_verdict(
     band = sc.settle_fraction * (float(first[1][0]) if first[1].size else 0.0)
     if not first[1].size:
         return runs[sc.horizon], Verdict(Outcome.LOST_LINE, None, 0.0)
-    stable = stable_sampled(sc, 1.0 / frame_rate, delay_frames)
+    stable = stable_sampled(sc, 1.0 / frame_rate, delay_frames, law)
     verdict = outcome.look_longer(
         lambda T: first if T == sc.horizon else run(T),
         sc.horizon,
@@ -444,8 +482,10 @@ def sampled_figures(run: SampledRun, sc: Scenario, verdict: Verdict) -> SampledF
     return SampledFigures(*v, settle, float(abs(run.q[-1, 1])), Status.OK)
 
 
-def _figures(sc: Scenario, frame_rate: float, delay: int) -> SampledFigures:
-    run, verdict = sampled_verdict(sc, frame_rate, delay)
+def _figures(
+    sc: Scenario, frame_rate: float, delay: int, law: Controller | str = "paper"
+) -> SampledFigures:
+    run, verdict = sampled_verdict(sc, frame_rate, delay, controller=law)
     return sampled_figures(run, sc, verdict)
 
 
@@ -559,9 +599,9 @@ class SamplingStudy(Record):
         return fig
 
 
-def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
-    dmax = max_stable_delay(sc, frame_rate)
-    rate = min_stable_frame_rate(sc)
+def _margins(sc: Scenario, frame_rate: float, law: Controller | str = "paper") -> DelayMargins:
+    dmax = max_stable_delay(sc, frame_rate, law)
+    rate = min_stable_frame_rate(sc, law)
     why = {}
     if dmax is None:
         reason = f"the sampled loop is unstable at {frame_rate:g} fps even without delay"
@@ -578,14 +618,16 @@ def _margins(sc: Scenario, frame_rate: float) -> DelayMargins:
         K2=sc.K2,
         max_stable_delay_frames=dmax,
         max_stable_delay_s=None if dmax is None else dmax / frame_rate,
-        delay_margin_s=max_stable_delay_seconds(sc, frame_rate),
+        delay_margin_s=max_stable_delay_seconds(sc, frame_rate, law),
         min_stable_frame_rate=rate,
-        boundary_pole=None if rate is None else boundary_pole(sc, rate),
+        boundary_pole=None if rate is None else boundary_pole(sc, rate, law),
         undefined=why,
     )
 
 
-def sampling_analysis(sc: Scenario, cfg: RobustnessConfig) -> SamplingStudy:
+def sampling_analysis(
+    sc: Scenario, cfg: RobustnessConfig, controller: str | Controller = "paper"
+) -> SamplingStudy:
     """Largest stable delay and lowest stable frame rate of the sampled, linearised Eqs. (11) + (14).
 
     Parameters
@@ -593,7 +635,10 @@ def sampling_analysis(sc: Scenario, cfg: RobustnessConfig) -> SamplingStudy:
     sc : Scenario
         The loop.
     cfg : RobustnessConfig
-        The frame rate and the ``K2`` values of the delay study.
+        The frame rate and the ``K2`` values of the delay study (``K2`` is the law's slot
+        ``K2``, whatever the law makes of it).
+    controller : str or Controller
+        The line law (:func:`..numeric.linear_forms.line_law`); the paper's Eq. (14) by default.
 
     Returns
     -------
@@ -602,18 +647,19 @@ def sampling_analysis(sc: Scenario, cfg: RobustnessConfig) -> SamplingStudy:
         nonlinear loop just inside and outside the delay margin and around
         the lowest stable frame rate.
     """
+    law = line_law(controller)
     fps = cfg.frame_rate
-    by_k2 = tuple(_margins(replace(sc, K2=k2), fps) for k2 in sorted({*cfg.delay_K2, sc.K2}))
+    by_k2 = tuple(_margins(replace(sc, K2=k2), fps, law) for k2 in sorted({*cfg.delay_K2, sc.K2}))
     own = next(m for m in by_k2 if m.K2 == sc.K2)
     dmax = own.max_stable_delay_frames
-    inside = _figures(sc, fps, dmax or 0)
-    outside = _figures(sc, fps, (-1 if dmax is None else dmax) + 1)
+    inside = _figures(sc, fps, dmax or 0, law)
+    outside = _figures(sc, fps, (-1 if dmax is None else dmax) + 1, law)
     factor = get_default("robustness.frame_rate_factor")
     fr = own.min_stable_frame_rate
     faster = slower = None
     if fr is not None:
-        faster = _figures(sc, fr * factor, 0)
-        slower = _figures(sc, fr / factor, 0)
+        faster = _figures(sc, fr * factor, 0, law)
+        slower = _figures(sc, fr / factor, 0, law)
     return SamplingStudy(
         frame_rate=fps,
         margins=own,

@@ -16,6 +16,7 @@ from ..numeric import simulation
 from ..numeric.bisection import Margin, refine_margin
 from ..numeric.scenario import Scenario
 from ..records import Record
+from ..symbolic.controllers import Controller
 from .config import RobustnessConfig, space
 from .continuous import LoopFigures, continuous_verdict, loop_figures, settles_within_horizon
 
@@ -89,7 +90,9 @@ class SaturationStudy(Record):
         return fig
 
 
-def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
+def saturation_analysis(
+    sc: Scenario, cfg: RobustnessConfig, controller: str | Controller = "paper"
+) -> SaturationStudy:
     """A limit on |omega| in Eq. (14): where does convergence survive? (CVODES, continuous.)
 
     Parameters
@@ -98,6 +101,8 @@ def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
         The loop.
     cfg : RobustnessConfig
         The omega_max range.
+    controller : str or Controller
+        The line law clipped (:func:`..numeric.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -107,16 +112,16 @@ def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
     """
     rows = []
     for w in space(cfg.omega_max, log=True):
-        run, verdict = continuous_verdict(sc, omega_max=float(w))
+        run, verdict = continuous_verdict(sc, omega_max=float(w), controller=controller)
         rows.append(SaturationRow(float(w), loop_figures(run, sc, verdict)))
     ok = [r.omega_max for r in rows if r.run.converged]
     grid = [r.omega_max for r in rows]
 
     def converges(w: float) -> bool:
-        return continuous_verdict(sc, omega_max=w)[1].outcome == "converged"
+        return continuous_verdict(sc, omega_max=w, controller=controller)[1].outcome == "converged"
 
     def settles(w: float) -> bool:
-        return settles_within_horizon(sc, omega_max=w)
+        return settles_within_horizon(sc, omega_max=w, controller=controller)
 
     look = get_default("outcome.max_look") * sc.horizon
     return SaturationStudy(
@@ -138,5 +143,5 @@ def saturation_analysis(sc: Scenario, cfg: RobustnessConfig) -> SaturationStudy:
             horizon=sc.horizon,
             results=[r.run.settled_in_horizon for r in rows],
         ),
-        unsaturated_peak_omega=float(np.abs(simulation.simulate(sc).omega).max()),
+        unsaturated_peak_omega=float(np.abs(simulation.simulate(sc, controller).omega).max()),
     )
