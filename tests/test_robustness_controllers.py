@@ -279,3 +279,17 @@ def test_the_toys_yaw_bias_is_the_slope_of_its_equilibria():
     expected = (slopes[1] - slopes[0]) / 2e-4 * math.pi / 180
     assert study.yaw_bias_per_degree_m == pytest.approx(expected, rel=1e-6)
     assert study.symbolic is None
+
+
+def test_a_laws_own_lyapunov_candidate_is_the_v_it_reports():
+    V = K1 * c1**2 / 2 + K3 * c3**2 / 2
+    with_v = replace(TOY, name="toy_with_v", lyapunov=V)
+    foreign = replace(TOY, name="toy_foreign_v", lyapunov=V + sp.Symbol("q") * c1**2)
+    sc = replace(SC, horizon=2.0)
+    res = simulation.simulate(sc, controller=with_v)
+    fn = sp.lambdify((c1, c3, K1, K3), V, "numpy")
+    assert np.abs(res.V - fn(res.c1, res.c3, sc.K1, sc.K3)).max() < 1e-12
+    assert res.summary().V_monotone is not None
+    bare = simulation.simulate(sc, controller=foreign)  # a V in other symbols: NaN, full record
+    assert np.isnan(bare.V).all() and bare.t.size == res.t.size
+    assert np.array_equal(bare.c1, res.c1)

@@ -60,6 +60,7 @@ __all__ = [
     "image_closed_loop",
     "line_symbols",
     "perturbed_image_closed_loop",
+    "reports_lyapunov",
     "to_casadi",
     "world_closed_loop",
 ]
@@ -135,6 +136,22 @@ def _lyapunov_of(law: Controller) -> sp.Expr:
     if V is None or not V.free_symbols <= {c1, c3, *PARAMS}:
         return sp.nan
     return V
+
+
+def reports_lyapunov(controller: str | Controller = "paper") -> bool:
+    """Whether the V output of a law's loops is its Lyapunov candidate (Eq. 12 for Eq. 14), not NaN.
+
+    Parameters
+    ----------
+    controller : str or Controller
+        The line law (:func:`.linear_forms.line_law`).
+
+    Returns
+    -------
+    bool
+        True when the law declares a candidate in ``c1, c3, K1, K2, K3, f, h, s``.
+    """
+    return _lyapunov_of(line_law(controller)) is not sp.nan
 
 
 def image_closed_loop(controller: str | Controller = "paper") -> ca.Function:

@@ -650,7 +650,7 @@ def simulate(scenario: Scenario, controller: str | Controller = "paper") -> Simu
         np.asarray(v.full(), dtype=float)
         for v in meas(q, ca.repmat(ca.DM(p), 1, n), ca.repmat(ca.DM(line), 1, n))
     )
-    no_candidate = bool(np.isnan(V).all()) and law.lyapunov is None
+    no_candidate = not casadi_model.reports_lyapunov(law)  # V is NaN throughout
     states = np.vstack([q, c_w, w] if no_candidate else [q, c_w, w, V])
     along, across, rel_theta = scenario.to_line_frame(q[0], q[1], q[2])
     end = domain_end(rel_theta, image_c, states)

@@ -15,6 +15,11 @@ settings; :mod:`.sampled` and :mod:`.continuous` are the two simulators the
 studies share. Every model is generated from the symbolic core (the perturbed
 law :func:`..symbolic.lyapunov.perturbed_control_law`), and every study works
 in line coordinates, so a rotated line gives the same figures.
+
+Every study, and :func:`run_all`, takes ``controller=``: a registered ``line`` law (or its
+declaration) whose parameters are the gains ``K1, K2, K3`` (issue 24), the paper's Eq. (14) by
+default; a closed form that is Eq. (14)'s (calibration's and mounting's ``symbolic``) is left
+out (None) for another law.
 """
 
 from .config import RobustnessConfig, RobustnessError, config_from_dict
