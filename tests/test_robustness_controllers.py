@@ -293,3 +293,16 @@ def test_a_laws_own_lyapunov_candidate_is_the_v_it_reports():
     bare = simulation.simulate(sc, controller=foreign)  # a V in other symbols: NaN, full record
     assert np.isnan(bare.V).all() and bare.t.size == res.t.size
     assert np.array_equal(bare.c1, res.c1)
+
+
+def test_the_toys_loop_transfer_and_margins_are_its_own():
+    from linetrack_analysis.numeric import margins
+
+    A0, B, K = _plant_and_gain(SC, TOY.omega)
+    loop = margins.loop_transfer(SC, controller=TOY)
+    for w in (0.1, 1.0, 10.0):
+        expected = -(K @ np.linalg.solve(1j * w * np.eye(2) - A0, B))[0, 0]
+        assert complex(loop(1j * w)) == pytest.approx(expected, rel=1e-12)
+    toy, paper = margins.loop_margins(SC, 30.0, controller=TOY), margins.loop_margins(SC, 30.0)
+    assert toy.discrete.delay_margin_s != pytest.approx(paper.discrete.delay_margin_s, rel=1e-4)
+    assert margins.loop_margins(SC, 30.0, controller="paper") == paper

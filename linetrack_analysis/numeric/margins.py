@@ -44,7 +44,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..records import Record
+from ..symbolic.controllers import Controller
 from . import linearization
+from .linear_forms import line_law
 from .scenario import Scenario
 
 __all__ = ["LoopMargins", "Margins", "loop_margins", "loop_transfer"]
@@ -107,7 +109,12 @@ class LoopMargins(Record):
     with_latency: Margins | None = None
 
 
-def loop_transfer(sc: Scenario, frame_rate: float | None = None, latency_frames: int = 0):
+def loop_transfer(
+    sc: Scenario,
+    frame_rate: float | None = None,
+    latency_frames: int = 0,
+    controller: str | Controller = "paper",
+):
     """The loop transfer function broken at omega, :math:`L = -K(sI - A_0)^{-1}B` (Eqs. 11 + 14).
 
     Parameters
@@ -119,6 +126,8 @@ def loop_transfer(sc: Scenario, frame_rate: float | None = None, latency_frames:
     latency_frames : int
         With a frame rate: the latency :math:`d` [frames], the loop
         :math:`z^{-d} L(z)` (``d`` more states, a shift register).
+    controller : str or Controller
+        The line law broken at its input (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
@@ -127,7 +136,7 @@ def loop_transfer(sc: Scenario, frame_rate: float | None = None, latency_frames:
     """
     import control as ct
 
-    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s))
+    A0, B, K = linearization.feedback_matrices((sc.K1, sc.K2, sc.K3, sc.f, sc.h, sc.s), controller)
     loop = ct.ss(A0, B, -K, np.zeros((1, 1)))
     if frame_rate is None:
         if latency_frames:
@@ -147,14 +156,18 @@ def loop_transfer(sc: Scenario, frame_rate: float | None = None, latency_frames:
 
 
 def _delayed_margins(
-    sc: Scenario, frame_rate: float, latency_frames: int, gain_crossover: float | None
+    sc: Scenario,
+    frame_rate: float,
+    latency_frames: int,
+    gain_crossover: float | None,
+    controller: str | Controller = "paper",
 ) -> Margins:
     """Margins of :math:`z^{-d} L(z)` from its frequency response on a grid (see the module)."""
     import control as ct
 
     period = 1.0 / frame_rate
     d = int(latency_frames)
-    free = loop_transfer(sc, frame_rate)
+    free = loop_transfer(sc, frame_rate, controller=controller)
     nyquist = math.pi / period
     wgc = gain_crossover  # that of L, and so of z^-d L
     low = 1e-4 * wgc if wgc is not None and 0 < wgc < nyquist else 1e-6 * nyquist
@@ -170,7 +183,7 @@ def _delayed_margins(
     resp = np.asarray(free(z)).reshape(-1) * z ** (-d)  # L(z) z^-d, exact on the grid
     frd = ct.frd(resp, omega, smooth=True)
     m = _margins(frd, frame_rate, at_nyquist=complex(free(-1.0)) * (-1.0) ** d)
-    closed = ct.feedback(loop_transfer(sc, frame_rate, d), 1)
+    closed = ct.feedback(loop_transfer(sc, frame_rate, d, controller), 1)
     if np.max(np.abs(ct.poles(closed))) >= 1.0:  # no gain margin of an unstable loop
         why = {**m.undefined, "gain_margin": f"the loop is unstable with its latency of {d} frames"}
         m = replace(m, gain_margin=None, undefined=why)
@@ -217,7 +230,10 @@ def _margins(loop, frame_rate: float | None, at_nyquist: complex | None = None) 
 
 
 def loop_margins(
-    sc: Scenario, frame_rate: float | None = None, latency_frames: int = 0
+    sc: Scenario,
+    frame_rate: float | None = None,
+    latency_frames: int = 0,
+    controller: str | Controller = "paper",
 ) -> LoopMargins:
     """Gain, phase and delay margins of the loop broken at omega (Eqs. 11 + 14 linearised).
 
@@ -230,19 +246,26 @@ def loop_margins(
     latency_frames : int
         The camera's latency :math:`d` [frames]: with a frame rate and
         ``d > 0``, adds the margins of the loop as it runs, :math:`z^{-d} L(z)`.
+    controller : str or Controller
+        The line law broken at its input (:func:`.linear_forms.line_law`); Eq. (14) by default.
 
     Returns
     -------
     LoopMargins
         The continuous and the sampled loop's margins, without and with the latency.
     """
-    discrete = None if frame_rate is None else _margins(loop_transfer(sc, frame_rate), frame_rate)
+    law = line_law(controller)
+    discrete = (
+        None
+        if frame_rate is None
+        else _margins(loop_transfer(sc, frame_rate, controller=law), frame_rate)
+    )
     late = None
     if discrete is not None and latency_frames > 0:
-        late = _delayed_margins(sc, frame_rate, latency_frames, discrete.gain_crossover)
+        late = _delayed_margins(sc, frame_rate, latency_frames, discrete.gain_crossover, law)
     return LoopMargins(
         frame_rate=frame_rate,
-        continuous=_margins(loop_transfer(sc), frame_rate),
+        continuous=_margins(loop_transfer(sc, controller=law), frame_rate),
         discrete=discrete,
         latency_frames=int(latency_frames) if frame_rate is not None else 0,
         with_latency=late,
