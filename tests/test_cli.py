@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from linetrack_analysis.cli import main
+from linetrack_analysis.publish import results
 
 
 def test_check_json(capsys):
@@ -47,6 +49,9 @@ def small_direction(monkeypatch):
         monkeypatch.setitem(scenario.DIRECTION_DEFAULTS, key, value)
     for key, value in (("n_u", 4), ("n_v", 3), ("n_theta", 8), ("mpc_samples", 1)):
         monkeypatch.setitem(scenario.ENDPOINT_DEFAULTS, key, value)
+    # of the example laws (chapter 12), the one without numbers of its own (the paper's beside it)
+    unstable = Path(__file__).resolve().parent.parent / "docs/examples/controllers/unstable.toml"
+    monkeypatch.setenv(results.CONTROLLERS_ENV, str(unstable))
 
 
 def test_report_writes_markdown_and_json(tmp_path, small_direction):
@@ -68,6 +73,8 @@ def test_report_writes_markdown_and_json(tmp_path, small_direction):
     endpoint = json.loads((out / "endpoint" / "endpoint.json").read_text())
     assert endpoint["grid"]["poses"] == 4 * 3 * 8
     assert next(r for r in endpoint["controllers"] if r["ours"])["fov_violations"] == 0
+    law = json.loads((out / "analyze" / "unstable" / "analysis.json").read_text())
+    assert law["locally_stable"] is False and law["beside"]["locally_stable"] is True
 
 
 def test_report_is_reproducible(tmp_path, small_direction):
@@ -80,6 +87,7 @@ def test_report_is_reproducible(tmp_path, small_direction):
         "sweep/sweep.csv",
         "simulation/summary.json",
         "direction/direction.json",
+        "analyze/unstable/analysis.json",
         "direction/direction_maps.csv",
         "endpoint/endpoint.json",
         "endpoint/endpoint_maps.csv",

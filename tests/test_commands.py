@@ -24,6 +24,7 @@ def test_the_parser_is_the_registry_in_its_order():
         "codegen",
         "direction",
         "endpoint",
+        "analyze",
         "report",
         "explore",
     ]

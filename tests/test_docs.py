@@ -106,12 +106,18 @@ def test_every_argument_is_documented(modname):
             continue
         args = _arguments(obj)
         listed = documented_parameters(doc)
+        variadic = [  # ``*args`` and ``**kwargs`` may be documented (numpydoc), need not be
+            p.name
+            for p in inspect.signature(obj).parameters.values()
+            if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        ]
         if not args:
-            assert not listed, f"{modname}.{name}: documents parameters it does not take: {listed}"
+            stray = [a for a in listed or () if a not in variadic]
+            assert not stray, f"{modname}.{name}: documents parameters it does not take: {stray}"
             continue
         assert listed is not None, f"{modname}.{name}: no Parameters section"
         missing = [a for a in args if a not in listed]
-        extra = [a for a in listed if a not in args]
+        extra = [a for a in listed if a not in args and a not in variadic]
         assert not missing, f"{modname}.{name}: arguments not in Parameters: {missing}"
         assert not extra, f"{modname}.{name}: Parameters lists what it does not take: {extra}"
 

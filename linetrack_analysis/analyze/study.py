@@ -50,6 +50,8 @@ __all__ = [
 
 #: Points per swept parameter in the analysis's sweep (``quick``: fewer).
 SWEEP_POINTS = {False: 7, True: 3}
+#: Frames of the loop on rendered images in quick mode (one second at 30 fps).
+QUICK_IMAGE_FRAMES = 30
 
 
 def _s(expr) -> str:
@@ -89,7 +91,7 @@ class SymbolicSection(Record):
 
 
 def symbolic_section(findings: loop_.LoopFindings) -> SymbolicSection:
-    """:class:`.loop.LoopFindings` as strings for the JSON and the chapter (no new equation).
+    """:class:`.loop.LoopFindings` as strings for the JSON and the chapter (no equation of its own).
 
     Parameters
     ----------
@@ -290,8 +292,8 @@ def _signs(b: Bound) -> tuple[tuple[str, int], ...]:
 def _values(b: Bound) -> dict[sp.Symbol, float]:
     sc = b.scenario
     out = {f: sc.f, h: sc.h, s: sc.s}
-    for par in b.controller.parameters:
-        out[par.symbol] = float(par.value)
+    for par in b.controller.parameters:  # the slots' values are the bound scenario's gains
+        out[par.symbol] = float(getattr(sc, par.name))
     return out
 
 
@@ -333,7 +335,7 @@ def sweep_grid(b: Bound, quick: bool = False) -> dict[str, Any]:
             lo, hi = par.range
             grid[slot] = {"min": lo, "max": hi, "count": SWEEP_POINTS[quick], "spacing": "log"}
         else:
-            grid[slot] = {"values": [float(par.value)]}
+            grid[slot] = {"values": [float(getattr(sc, slot))]}
     grid["s"] = {"values": [float(sc.s)]}
     grid["integration"] = {"validate": 2}
     return grid
@@ -369,8 +371,9 @@ def _line_numbers(b: Bound, quick: bool, robustness: bool, progress) -> LineNumb
         },
     }
     table = None
-    if robustness:
-        rep = run_all(sc, cfg, controller=law)
+    if robustness:  # quick: the loop on rendered images over its first frames only
+        frames = QUICK_IMAGE_FRAMES if quick else None
+        rep = run_all(sc, cfg, image_frames=frames, controller=law)
         table = tuple({"effect": r.effect, "margin": r.margin} for r in rep.table)
         progress("robustness")
     return LineNumbers(
@@ -501,7 +504,10 @@ def analyze(
         kind=law.kind,
         summary=law.summary,
         citation=law.citation,
-        parameters={p.name: p.value for p in law.parameters},
+        parameters={
+            **{name: float(getattr(b.scenario, slot)) for slot, name in b.slots.items()},
+            **b.fixed,
+        },
         scenario=sc.name,
         equilibrium=findings.equilibrium,
         poles=poles,

@@ -124,7 +124,7 @@ class Analyze(Command):
     """``linetrack analyze --controller FILE [--scenario FILE] [--out DIR] [--json] [--quick]``."""
 
     name = "analyze"
-    order = 65
+    order = 95
     help = "analyse your own control law from a file"
     description = (
         "Read a control law from a TOML file (expressions parsed against a whitelist, never "

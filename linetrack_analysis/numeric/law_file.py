@@ -66,8 +66,9 @@ named by the last part of its key (``Parameter.name``): two user laws of one kin
 together with a parameter of the same name (``a.k``, ``b.k``) take one slot for two keys, which
 the engines' ``layout`` refuses; name them apart (``k_a``, ``k_b``). And the line engine's
 batch simulator and sweep lay out ``(K1, K2, K3, f, h, s)`` only
-(:func:`.linear_forms.line_law`): a line law with parameters other than ``K1, K2, K3`` is a
-valid declaration (the symbolic checks, a notebook) but is refused there.
+(:func:`.linear_forms.line_law`): a line law with parameters of other names goes there through
+:func:`linetrack_analysis.analyze.binding.bind`, which lays them onto the slots ``K1, K2, K3``
+(``linetrack analyze`` does).
 
 This module implements no equation; it reads a user's law, which implements its own.
 """
