@@ -123,7 +123,9 @@ _BINARY = [
     lambda a, b: sp.Max(a, b),
     lambda a, b: sp.atan2(a, b),
     lambda a, b: sp.Piecewise((a, a < b), (b * a, True)),
-    lambda a, b: sp.Piecewise((a, sp.And(a >= 0, b <= 1)), (b, sp.Or(a < -1, sp.Not(b > 0))), (1, True)),
+    lambda a, b: sp.Piecewise(
+        (a, sp.And(a >= 0, b <= 1)), (b, sp.Or(a < -1, sp.Not(b > 0))), (1, True)
+    ),
 ]
 
 _leaves = st.sampled_from(
@@ -143,7 +145,7 @@ def _safe(build, *args):
 
 
 def _extend(children):
-    unary = st.tuples(st.sampled_from(_UNARY + [_bounded_exp]), children).map(
+    unary = st.tuples(st.sampled_from([*_UNARY, _bounded_exp]), children).map(
         lambda t: _safe(t[0], t[1])
     )
     binary = st.tuples(st.sampled_from(_BINARY), children, children).map(
@@ -168,8 +170,8 @@ def _true_value(f, px, py):
     with mpmath.workdps(60):
         try:
             v = f(mpmath.mpf(px), mpmath.mpf(py))
-        except (ZeroDivisionError, ValueError, TypeError, OverflowError):
-            return None
+        except (ZeroDivisionError, ValueError, TypeError, OverflowError, AttributeError):
+            return None  # undefined (or complex) at this point: nothing to check
         if isinstance(v, (bool, int)):
             v = mpmath.mpf(v)
         if not isinstance(v, mpmath.mpf) or not mpmath.isfinite(v):
@@ -182,7 +184,7 @@ def _true_value(f, px, py):
 def test_enclosure_contains_the_true_value_at_sampled_points(expr, box, seed):
     """The exact value (mpmath, 60 digits) at points of the box lies in the enclosure."""
     expr = sp.sympify(expr)
-    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I) or not expr.is_real and expr.is_real is not None:
+    if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I) or expr.is_real is False:
         return
     try:
         prog = compile_enclosure(expr, XY)
@@ -195,7 +197,9 @@ def test_enclosure_contains_the_true_value_at_sampled_points(expr, box, seed):
     assert not (math.isnan(a) or math.isnan(b)) and a <= b
     f = sp.lambdify(XY, expr, "mpmath")
     rng = np.random.default_rng(seed)
-    pts = np.concatenate([rng.uniform(lo, hi, size=(12, 2)), [lo, hi, [lo[0], hi[1]], [hi[0], lo[1]]]])
+    pts = np.concatenate(
+        [rng.uniform(lo, hi, size=(12, 2)), [lo, hi, [lo[0], hi[1]], [hi[0], lo[1]]]]
+    )
     for px, py in pts:
         v = _true_value(f, float(px), float(py))
         if v is None:

@@ -174,3 +174,31 @@ def test_atan_law_goes_through_the_interval_path():
     assert np.all(_vdot(fld, res.V)(*pts.T) < 0)
     assert res.level <= _brute_force_level(fld, res.V)
     assert res.crosscheck == (8, 8)
+
+
+def test_a_saturated_law_has_its_min_max_resolved_near_the_goal():
+    fld = _loop(2 * c1 + 5 * sp.Max(-1, sp.Min(1, c3)))
+    res = certify_region(fld, STATES, crosscheck=4)
+    assert res.certified and 0 < res.level < math.inf
+    assert res.level <= _brute_force_level(fld, res.V)
+
+
+@pytest.mark.parametrize(
+    "law",
+    [2 * c1 + 5 * sp.sign(c3), 2 * c1 + 5 * c3 + sp.Abs(c1) * c3],
+    ids=["sign", "abs-at-the-goal"],
+)
+def test_nonsmooth_laws_at_the_goal_are_refused_not_raised(law):
+    res = certify_region(_loop(law), STATES)
+    assert not res.certified and res.level == 0.0
+    json.dumps(res.to_json())
+
+
+def test_lasalle_for_other_numbers_of_the_paper_law():
+    from linetrack_analysis.symbolic.lyapunov import control_law, lyapunov_function
+    from linetrack_analysis.symbolic.symbols import K1, K2, K3
+
+    nums = {K1: 1, K2: 2, K3: 4, f: 1, h: 2, s: -0.3}
+    fld = image_dynamics().subs(nums).subs(omega, control_law().subs(nums))
+    res = certify_region(fld, STATES, lyapunov_function().subs(nums), crosscheck=6)
+    assert res.whole_domain and res.crosscheck == (6, 6)

@@ -344,7 +344,7 @@ class IntervalProgram:
             return self._emit(_Node("const", (), (lo, hi)))
         raise ValueError(f"unsupported constant node {type(value).__name__}: {value}")
 
-    def _build(self, e: sp.Basic) -> int:  # noqa: C901 - one dispatch on node types
+    def _build(self, e: sp.Basic) -> int:
         if e.is_Symbol:
             return self._emit(_Node("var", (), self._index[e]))
         if e.is_Number or e.is_NumberSymbol:
@@ -453,7 +453,7 @@ class IntervalProgram:
         out = vals[self._out]
         return np.broadcast_to(out[0], (m,)).copy(), np.broadcast_to(out[1], (m,)).copy()
 
-    def _eval(self, node: _Node, vals, lo, hi, m):  # noqa: C901 - one dispatch on ops
+    def _eval(self, node: _Node, vals, lo, hi, m):
         op, a = node.op, node.args
         if op == "var":
             return lo[:, node.data], hi[:, node.data]

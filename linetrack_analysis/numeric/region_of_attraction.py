@@ -10,7 +10,9 @@ goal :math:`x = 0` lies in the region of attraction.
 
 Two certificates, tried in this order:
 
-1. **LaSalle, symbolically** (the paper's argument after Eq. (15)). sympy shows
+1. **LaSalle, symbolically** (the paper's Eqs. (15) and (16), there argued with
+   Barbalat's lemma: :math:`\dot V = -K_2 c_1^2 \le 0`, and on :math:`c_1 = 0`,
+   :math:`\dot c_1 \ne 0` unless :math:`c_3 = 0`). sympy shows
    :math:`\dot V = \nabla V \cdot F \le 0` on all of :math:`\mathbb R^n` (the
    floats of the field made exact rationals first, so the paper's law with
    Eq. (12) gives exactly :math:`\dot V = -K_2 c_1^2`), that the largest
@@ -62,7 +64,8 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from typing import Any
 
 import numpy as np
@@ -167,6 +170,13 @@ def _exact(e: sp.Expr) -> sp.Expr:
     return e.xreplace({x: sp.Rational(x) for x in floats}) if floats else e
 
 
+def _pretty(e: sp.Expr) -> sp.Expr:
+    """``e`` itself, or with floats for the exact rationals with huge denominators."""
+    if any(r.q > 10**6 for r in e.atoms(sp.Rational)):
+        return e.evalf(15)
+    return e
+
+
 def _real(states: Sequence[sp.Symbol]) -> dict[sp.Symbol, sp.Symbol]:
     return {s: sp.Symbol(s.name, real=True) for s in states}
 
@@ -218,7 +228,14 @@ def quadratic_lyapunov(
     """
     zero = {s: 0 for s in states}
     jac = sp.Matrix(field).jacobian(list(states)).subs(zero)
-    a = np.array(jac.evalf(), dtype=float)
+    try:
+        a = np.array(jac.evalf(), dtype=float)
+    except (TypeError, ValueError):
+        return (
+            None,
+            np.full((len(states),) * 2, np.nan),
+            "the field is not differentiable at the goal",
+        )
     eig = np.linalg.eigvals(a)
     if not np.all(np.isfinite(eig)) or np.max(eig.real) >= -1e-12:
         return None, a, f"the Jacobian at the goal is not Hurwitz (eigenvalues {np.round(eig, 6)})"
@@ -274,8 +291,10 @@ def lasalle_certificate(
 ) -> tuple[bool, str, sp.Expr]:
     """LaSalle's invariance principle on all of :math:`\\mathbb R^n`, proven by sympy.
 
-    The argument of the paper after Eq. (15): :math:`\\dot V \\le 0` and the
-    largest invariant set in :math:`\\{\\dot V = 0\\}` is the goal.
+    The paper's Eqs. (15)-(16) made a check for any law: :math:`\\dot V \\le 0`
+    (Eq. (15) for the paper's law) and the largest invariant set in
+    :math:`\\{\\dot V = 0\\}` is the goal (Eq. (16): on :math:`c_1 = 0`,
+    :math:`\\dot c_1 = 0` only at :math:`c_3 = 0`).
 
     Parameters
     ----------
@@ -298,13 +317,11 @@ def lasalle_certificate(
     fe = sp.Matrix(_exact(sp.Matrix(field)).xreplace(rs))
     ve = _exact(sp.sympify(V)).xreplace(rs)
     vdot = sum((sp.diff(ve, x) * fe[i] for i, x in enumerate(xs)), sp.Integer(0))
-    rational = vdot.is_rational_function(*xs) and all(
-        fi.is_rational_function(*xs) for fi in fe
-    )
+    rational = vdot.is_rational_function(*xs) and all(fi.is_rational_function(*xs) for fi in fe)
     if rational:
         vdot = sp.cancel(sp.together(vdot))
     back = {r: s for s, r in rs.items()}
-    shown = vdot.xreplace(back)
+    shown = _pretty(vdot.xreplace(back))
     if not rational:
         return False, "LaSalle not attempted: dV/dt is not a rational function", shown
     if vdot == 0:
@@ -314,7 +331,11 @@ def lasalle_certificate(
     for i, fi in enumerate(fe):
         den = sp.fraction(sp.together(fi))[1]
         if not (den.is_number and den != 0) and not _positive(den):
-            return False, f"LaSalle fails: the denominator {den} of F[{i}] may vanish", shown
+            return (
+                False,
+                f"LaSalle fails: the denominator {_pretty(den)} of F[{i}] may vanish",
+                shown,
+            )
     if not _radially_unbounded(ve, xs):
         return False, "LaSalle fails: V is not shown radially unbounded (V >= m|x|^2)", shown
     num = sp.fraction(vdot)[0]
@@ -324,17 +345,25 @@ def lasalle_certificate(
         return False, "LaSalle fails: dV/dt < 0 but the goal is not an isolated zero", shown
     g = sp.Mul(*zero_set)
     lfg = sp.fraction(sp.together(sum(sp.diff(g, x) * fe[i] for i, x in enumerate(xs))))[0]
+    # A trajectory staying in {G = 0} has G(x(t)) = 0, so dG/dt = grad G . F = 0 along it:
+    # the invariant set lies in {G = 0, dG/dt = 0}. A lex Groebner basis decides that this
+    # set is finite (zero-dimensional), and then solve_poly_system lists all of it.
     try:
-        sols = sp.solve([g, lfg], xs, dict=True)
-    except (NotImplementedError, TypeError, ValueError):  # pragma: no cover - sympy corner
+        basis = sp.groebner([g, lfg], *xs, order="lex")
+        if not basis.is_zero_dimensional:
+            return False, "LaSalle fails: {G = dG/dt = 0} is not a finite set of points", shown
+        sols = sp.solve_poly_system(list(basis), *xs) or []
+    except (NotImplementedError, TypeError, ValueError, sp.PolynomialError):
         return False, "LaSalle fails: sympy cannot solve G = dG/dt = 0", shown
     for sol in sols:
-        if len(sol) < len(xs) or any(not v.is_number for v in sol.values()):
-            return False, f"LaSalle fails: {{G = dG/dt = 0}} is not finite ({sol})", shown
-        if any(v.is_real is False for v in sol.values()):
+        point = dict(zip(xs, sol, strict=True))
+        if any(v.is_real is False for v in sol):
             continue
-        if any(v != 0 for v in sol.values()):
-            return False, f"LaSalle fails: {{dV/dt = 0}} may hold an invariant point {sol}", shown
+        if all(sp.simplify(v) == 0 for v in sol):
+            continue
+        if any(sp.simplify(fi.subs(point)) != 0 for fi in fe):
+            continue  # not an equilibrium: a single point that is not invariant
+        return False, f"LaSalle fails: another equilibrium {sol} lies in {{dV/dt = 0}}", shown
     zs = ", ".join(f"{sp.factor(gi.xreplace(back))} = 0" for gi in zero_set)
     why = (
         f"LaSalle: dV/dt = {sp.factor(shown)} <= 0 on R^{len(xs)}; on its zero set ({zs}) "
@@ -360,7 +389,7 @@ class _Problem:
             except sp.PolynomialError:  # pragma: no cover - sympy corner
                 pass
         self.vdot = vdot
-        self.vdot_shown = vdot.evalf(15) if vdot.atoms(sp.Rational) else vdot
+        self.vdot_shown = _pretty(vdot)
         self.V_iv = IntervalProgram(V, self.states)
         self.vdot_iv = IntervalProgram(vdot, self.states)
         zero = {s: 0 for s in self.states}
@@ -369,18 +398,51 @@ class _Problem:
         self.vdot_f = sp.lambdify(self.states, vdot, "numpy")
         self.field_f = sp.lambdify(self.states, list(fe), "numpy")
         self._field = fe
+        self.V = V
         self._hess: list | None = None
         self.hess0 = np.zeros((self.n, self.n))
 
-    def compile_hessian(self) -> None:
-        """Compile the Hessian of dV/dt (needed by the strict certificate only)."""
-        hess = sp.hessian(self.vdot, self.states)
-        zero = {s: 0 for s in self.states}
-        self.hess0 = np.array(hess.subs(zero).evalf(), dtype=float)
-        self._hess = [
-            [IntervalProgram(hess[i, j], self.states) for j in range(self.n)]
-            for i in range(self.n)
+    def _hessian_programs(self, field: sp.Matrix) -> list:
+        vdot = sum((sp.diff(self.V, x) * field[i] for i, x in enumerate(self.states)), 0)
+        vdot = _exact(sp.sympify(vdot))
+        if vdot.is_rational_function(*self.states):
+            vdot = sp.cancel(sp.together(vdot))
+        hess = sp.hessian(vdot, self.states)
+        progs = [
+            [IntervalProgram(hess[i, j], self.states) for j in range(self.n)] for i in range(self.n)
         ]
+        return [hess, progs]
+
+    def compile_hessian(self) -> None:
+        """Compile the Hessian of dV/dt (needed by the strict certificate only).
+
+        A field with Min, Max or Abs (Lipschitz, not smooth) has them resolved on
+        each inner box tried: the branch an interval enclosure proves active there.
+        """
+        zero = {s: 0 for s in self.states}
+        self._lipschitz = any(e.has(sp.Min, sp.Max, sp.Abs) for e in self._field)
+        self._cache: dict = {}
+        if self._lipschitz:
+            origin = np.zeros(self.n)
+            fld = _resolve_matrix(self._field, self.states, origin, origin)
+            if fld is None:
+                raise ValueError("Min/Max/Abs of the field not resolved at the goal")
+        else:
+            fld = self._field
+        hess, progs = self._hessian_programs(fld)
+        self.hess0 = np.array(hess.subs(zero).evalf(), dtype=float)
+        self._hess = progs
+
+    def _programs_on(self, half: np.ndarray):
+        if not self._lipschitz:
+            return self._hess
+        fld = _resolve_matrix(self._field, self.states, -half, half)
+        if fld is None:
+            return None
+        key = tuple(fld)
+        if key not in self._cache:
+            self._cache[key] = self._hessian_programs(fld)[1]
+        return self._cache[key]
 
     def ode(self):
         """``(rhs, jac)`` for solve_ivp, lambdified with ``math`` (numpy if that fails)."""
@@ -394,7 +456,7 @@ class _Problem:
                 f(*x0), j(*x0)
             except (TypeError, ValueError, NameError, AttributeError):
                 continue
-            return (lambda _t, x: f(*x)), (lambda _t, x: j(*x))
+            return (lambda _t, x, f=f: f(*x)), (lambda _t, x, j=j: j(*x))
         raise ValueError("the field cannot be evaluated numerically")  # pragma: no cover
 
     def hessian_negative(self, half: np.ndarray, k: int = 4) -> bool:
@@ -404,11 +466,14 @@ class _Problem:
         idx = np.stack([g.ravel() for g in grids], axis=1)
         lo = np.stack([edges[d][idx[:, d]] for d in range(self.n)], axis=1)
         hi = np.stack([edges[d][idx[:, d] + 1] for d in range(self.n)], axis=1)
+        progs = self._programs_on(np.asarray(half, float))
+        if progs is None:
+            return False
         hlo = np.empty((self.n, self.n))
         hhi = np.empty((self.n, self.n))
         for i in range(self.n):
             for j in range(self.n):
-                a, b = self._hess[i][j](lo, hi)
+                a, b = progs[i][j](lo, hi)
                 hlo[i, j], hhi[i, j] = a.min(), b.max()
         if not (np.all(np.isfinite(hlo)) and np.all(np.isfinite(hhi))):
             return False
@@ -420,6 +485,38 @@ class _Problem:
         # Weyl: lambda_max(mid + E) <= lambda_max(mid) + ||E||_2 <= ... + || |E| ||_2
         bound = lam + np.linalg.norm(rad, 2) + 1e-10 * (np.abs(mid).max() + 1.0)
         return bool(bound < 0)
+
+
+def _resolve(e: sp.Expr, states, lo: np.ndarray, hi: np.ndarray) -> sp.Expr | None:
+    """``e`` with each Min, Max, Abs replaced by the branch proven active on the box, or None."""
+    if not e.args or not e.has(sp.Min, sp.Max, sp.Abs):
+        return e
+    args = [_resolve(a, states, lo, hi) for a in e.args]
+    if any(a is None for a in args):
+        return None
+    box = (lo[None, :], hi[None, :])
+    if isinstance(e, (sp.Min, sp.Max)):
+        enc = [IntervalProgram(a, states)(*box) for a in args]
+        for i, (alo, ahi) in enumerate(enc):
+            others = [enc[j] for j in range(len(enc)) if j != i]
+            if isinstance(e, sp.Min) and all(ahi[0] <= olo[0] for olo, _ in others):
+                return args[i]
+            if isinstance(e, sp.Max) and all(alo[0] >= ohi[0] for _, ohi in others):
+                return args[i]
+        return None
+    if isinstance(e, sp.Abs):
+        alo, ahi = IntervalProgram(args[0], states)(*box)
+        if alo[0] >= 0:
+            return args[0]
+        if ahi[0] <= 0:
+            return -args[0]
+        return None
+    return e.func(*args)
+
+
+def _resolve_matrix(field: sp.Matrix, states, lo, hi) -> sp.Matrix | None:
+    out = [_resolve(e, states, np.asarray(lo, float), np.asarray(hi, float)) for e in field]
+    return None if any(e is None for e in out) else sp.Matrix(out)
 
 
 def _split(lo: np.ndarray, hi: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -462,7 +559,9 @@ def _prove_faces(prob: _Problem, lo: np.ndarray, hi: np.ndarray, level: float, c
             b[:, d] = side
             blos.append(a)
             bhis.append(b)
-    return _bnb(prob, np.concatenate(blos), np.concatenate(bhis), level, None, scale, caps, faces=True)
+    return _bnb(
+        prob, np.concatenate(blos), np.concatenate(bhis), level, None, scale, caps, faces=True
+    )
 
 
 def _bnb(prob, blo, bhi, level, inner, scale, caps, faces=False) -> _Test:
@@ -488,7 +587,7 @@ def _bnb(prob, blo, bhi, level, inner, scale, caps, faces=False) -> _Test:
             return _Test(True, proved)
         # a proven counterexample at a centre ends the test early
         c = (blo + bhi) / 2
-        cvlo, cvhi = prob.V_iv(c, c)
+        _, cvhi = prob.V_iv(c, c)
         bad = cvhi <= level
         if not faces:
             cdlo, _ = prob.vdot_iv(c, c)
@@ -497,7 +596,9 @@ def _bnb(prob, blo, bhi, level, inner, scale, caps, faces=False) -> _Test:
                 bad &= ~np.all(np.abs(c) <= inner, axis=1)
         if bad.any():
             x = c[np.argmax(bad)]
-            what = "V <= level on the search box's boundary" if faces else "dV/dt >= 0 in {V <= level}"
+            what = (
+                "V <= level on the search box's boundary" if faces else "dV/dt >= 0 in {V <= level}"
+            )
             return _Test(False, proved, f"counterexample {what} at {np.round(x, 6).tolist()}")
         blo, bhi = _split(blo, bhi, scale)
     return _Test(False, proved, f"max_depth={max_depth} reached", f"max_depth={max_depth}")
@@ -508,7 +609,12 @@ def _test_level(prob, level, inner, scale, domain, caps) -> _Test:
         dlo, dhi = domain
         faces = _prove_faces(prob, dlo, dhi, level, caps)
         if not faces.ok:
-            return _Test(False, 0, "the sublevel set is not shown inside the domain: " + faces.reason, faces.cap)
+            return _Test(
+                False,
+                0,
+                "the sublevel set is not shown inside the domain: " + faces.reason,
+                faces.cap,
+            )
     else:
         half = scale * math.sqrt(2 * level) * 1.25
         for _ in range(40):
@@ -659,7 +765,9 @@ def certify_region(
         V = sp.sympify(V)
         extra |= V.free_symbols - set(states)
     if extra:
-        raise ValueError(f"field/V must have only the states free; also found {sorted(map(str, extra))}")
+        raise ValueError(
+            f"field/V must have only the states free; also found {sorted(map(str, extra))}"
+        )
     rng = np.random.default_rng(seed)
     zero = {s: 0 for s in states}
     dom = None
@@ -687,7 +795,9 @@ def certify_region(
     if V is None:
         V, _, why = quadratic_lyapunov(fld, states)
         if V is None:
-            return done(RegionOfAttraction(f"not certified: {why}", False, 0.0, False, sp.Integer(0)))
+            return done(
+                RegionOfAttraction(f"not certified: {why}", False, 0.0, False, sp.Integer(0))
+            )
         v_origin = "quadratic V from the linearisation"
     else:
         if sp.simplify(_exact(V).subs(zero)) != 0:
@@ -710,8 +820,34 @@ def certify_region(
         return done(res)
 
     prob = _Problem(fld, states, V)
-    prob.compile_hessian()
     lasalle_note = why
+
+    def refuse(reason: str) -> RegionOfAttraction:
+        return done(
+            RegionOfAttraction(
+                f"not certified: {reason}; {lasalle_note}",
+                False,
+                0.0,
+                False,
+                V,
+                dV_dt=prob.vdot_shown,
+            )
+        )
+
+    if any(e.has(sp.Piecewise, sp.sign) for e in fld) or V.has(
+        sp.Piecewise, sp.sign, sp.Min, sp.Max, sp.Abs
+    ):
+        return refuse(
+            "the strict certificate needs a Lipschitz field (no Piecewise/sign) and a smooth V "
+            "(Taylor's formula near the goal)"
+        )
+    grad0 = [sp.simplify(_exact(sp.diff(V, x)).subs(zero)) for x in states]
+    if any(g0 != 0 for g0 in grad0):
+        return refuse(f"grad V at the goal is {grad0}, not 0")
+    try:
+        prob.compile_hessian()
+    except ValueError as err:
+        return refuse(f"the Hessian of dV/dt cannot be enclosed ({err})")
     hv_eig = np.linalg.eigvalsh((prob.hessV0 + prob.hessV0.T) / 2)
     hd_eig = np.linalg.eigvalsh((prob.hess0 + prob.hess0.T) / 2)
     if not hv_eig.min() > 0:
@@ -719,7 +855,11 @@ def certify_region(
             RegionOfAttraction(
                 f"not certified: V's Hessian at the goal is not positive definite "
                 f"(eigenvalues {np.round(hv_eig, 6)}); {lasalle_note}",
-                False, 0.0, False, V, dV_dt=prob.vdot_shown,
+                False,
+                0.0,
+                False,
+                V,
+                dV_dt=prob.vdot_shown,
             )
         )
     if not hd_eig.max() < 0:
@@ -727,7 +867,11 @@ def certify_region(
             RegionOfAttraction(
                 f"not certified: the Hessian of dV/dt at the goal is not negative definite "
                 f"(eigenvalues {np.round(hd_eig, 6)}), no strict certificate; {lasalle_note}",
-                False, 0.0, False, V, dV_dt=prob.vdot_shown,
+                False,
+                0.0,
+                False,
+                V,
+                dV_dt=prob.vdot_shown,
             )
         )
     scale = np.sqrt(np.diag(np.linalg.inv(prob.hessV0)))
@@ -758,7 +902,11 @@ def certify_region(
             RegionOfAttraction(
                 "not certified: no box around the goal where the Hessian of dV/dt is proven "
                 f"negative definite; {lasalle_note}",
-                False, 0.0, False, V, dV_dt=prob.vdot_shown,
+                False,
+                0.0,
+                False,
+                V,
+                dV_dt=prob.vdot_shown,
             )
         )
     inner = lo_r * scale
@@ -817,8 +965,16 @@ def certify_region(
     else:
         method = f"not certified: no level proven ({last_fail}); {lasalle_note}"
     res = RegionOfAttraction(
-        method, certified, float(best), False, V, boxes=best_boxes, dV_dt=prob.vdot_shown,
-        bound_hit=cap, inner_box=tuple(float(x) for x in inner), level_tests=tests,
+        method,
+        certified,
+        float(best),
+        False,
+        V,
+        boxes=best_boxes,
+        dV_dt=prob.vdot_shown,
+        bound_hit=cap,
+        inner_box=tuple(float(x) for x in inner),
+        level_tests=tests,
     )
     if crosscheck and certified:
         res.crosscheck = _crosscheck(prob, best, crosscheck, t_end, rng, dom)
