@@ -202,3 +202,26 @@ def test_lasalle_for_other_numbers_of_the_paper_law():
     fld = image_dynamics().subs(nums).subs(omega, control_law().subs(nums))
     res = certify_region(fld, STATES, lyapunov_function().subs(nums), crosscheck=6)
     assert res.whole_domain and res.crosscheck == (6, 6)
+
+
+def test_a_singular_line_cancelled_from_dv_dt_still_bounds_the_region():
+    """F = -x (x - 1/2)/(x - 1/2): undefined on x = 1/2, though dV/dt cancels to -|x|^2."""
+    x, y = sp.symbols("x y")
+    g = x - sp.Rational(1, 2)
+    fld = sp.Matrix([sp.Mul(-x, g, 1 / g, evaluate=False), sp.Mul(-y, g, 1 / g, evaluate=False)])
+    res = certify_region(fld, (x, y), crosscheck=0)
+    assert res.certified
+    # V = (x^2 + y^2)/2: the certified disc stays off the line x = 1/2
+    assert res.level < 0.125
+
+
+def test_lasalle_refuses_a_cancelled_singularity_and_accepts_a_definite_dv_dt():
+    x, y = sp.symbols("x y")
+    g = x - sp.Rational(1, 2)
+    bad = sp.Matrix([sp.Mul(-x, g, 1 / g, evaluate=False), sp.Mul(-y, g, 1 / g, evaluate=False)])
+    ok, why, _ = lasalle_certificate(bad, (x, y), (x**2 + y**2) / 2)
+    assert not ok and "may vanish" in why
+    rot = x**2 + y**2
+    res = certify_region(sp.Matrix([-x - y * rot, -y + x * rot]), (x, y), rot / 2, crosscheck=4)
+    assert res.whole_domain and res.method.startswith("LaSalle")
+    assert res.crosscheck[0] == 4  # fast rotation far out: runs may exhaust their budget

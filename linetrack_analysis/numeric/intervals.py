@@ -365,7 +365,7 @@ class IntervalProgram:
             base, ex = e.args
             if ex.is_Integer:
                 return self._emit(_Node("ipow", (self._build(base),), int(ex)))
-            if ex.is_Float and float(ex).is_integer():
+            if ex.is_Float and math.isfinite(float(ex)) and ex == sp.Integer(int(ex)):
                 return self._emit(_Node("ipow", (self._build(base),), int(float(ex))))
             if ex.is_Rational or ex.is_Float:
                 # a rational exponent rounded to the nearest double: the real power is

@@ -49,10 +49,12 @@ Two certificates, tried in this order:
    (``max_boxes`` per test, ``max_depth`` splits) and the bound hit is
    reported. A level that was not proven is never reported as certified.
 
-A cross-check simulates (``scipy.integrate.solve_ivp``, LSODA, tight
-tolerances; LSODA) from points on :math:`\{V = \ell\}` (found by root finding along
-rays) or, for the whole domain, from far points, and counts convergence to the
-goal. The cross-check is evidence, not part of the proof.
+A cross-check simulates (``scipy.integrate.solve_ivp``, LSODA, ``rtol=1e-9``,
+``atol=1e-12``) from points on :math:`\{V = \ell\}` (found by root finding along
+rays) or, for the whole domain, from far points (:math:`|x|` = 10, 100, 1000),
+and counts the runs reaching :math:`|x| \le 10^{-6}`; a run is capped at 20 000
+field evaluations (out of budget counts as not converged). The cross-check is
+evidence, not part of the proof.
 
 Nonsmooth fields (``Abs``, ``sign``, ``Min``, ``Max``, ``Piecewise``) are
 enclosed soundly, but the argument assumes solutions exist and are unique
@@ -286,6 +288,14 @@ def _radially_unbounded(v: sp.Expr, xs: Sequence[sp.Symbol]) -> bool:
     return False
 
 
+def _isolated_zero(g: sp.Expr, xs) -> bool:
+    """Whether ``|g| >= m |x|^2`` for an ``m > 0``: the real zero set of ``g`` is the goal."""
+    for sign in (1, -1):
+        if _radially_unbounded(sign * g, xs):
+            return True
+    return False
+
+
 def lasalle_certificate(
     field: sp.Matrix, states: Sequence[sp.Symbol], V: sp.Expr
 ) -> tuple[bool, str, sp.Expr]:
@@ -329,6 +339,12 @@ def lasalle_certificate(
     if not _nonnegative(-vdot):
         return False, f"LaSalle fails: sympy cannot show dV/dt <= 0 (dV/dt = {shown})", shown
     for i, fi in enumerate(fe):
+        # every reciprocal in the tree as given (before any cancellation) must be defined
+        for p in sp.Matrix(field)[i].atoms(sp.Pow):
+            if p.exp.is_negative:
+                base = _exact(p.base).xreplace(rs)
+                if not _positive(base) and not _positive(-base):
+                    return False, f"LaSalle fails: {_pretty(p.base)} in F[{i}] may vanish", shown
         den = sp.fraction(sp.together(fi))[1]
         if not (den.is_number and den != 0) and not _positive(den):
             return (
@@ -343,6 +359,13 @@ def lasalle_certificate(
     zero_set = [g for g, _ in factors if not g.is_number and not _positive(g)]
     if not zero_set:
         return False, "LaSalle fails: dV/dt < 0 but the goal is not an isolated zero", shown
+    if all(_isolated_zero(gi, xs) for gi in zero_set):
+        why = (
+            f"LaSalle: dV/dt = {sp.factor(shown)} <= 0 on R^{len(xs)} and vanishes only at "
+            "the goal; V >= m|x|^2 is radially unbounded and F is smooth everywhere: "
+            "globally asymptotically stable"
+        )
+        return True, why, shown
     g = sp.Mul(*zero_set)
     lfg = sp.fraction(sp.together(sum(sp.diff(g, x) * fe[i] for i, x in enumerate(xs))))[0]
     # A trajectory staying in {G = 0} has G(x(t)) = 0, so dG/dt = grad G . F = 0 along it:
@@ -392,6 +415,9 @@ class _Problem:
         self.vdot_shown = _pretty(vdot)
         self.V_iv = IntervalProgram(V, self.states)
         self.vdot_iv = IntervalProgram(vdot, self.states)
+        # the field itself, enclosed: a proof on a box also needs F finite there
+        # (sympy's cancel may remove a singular common factor from dV/dt)
+        self.field_iv = [IntervalProgram(e, self.states) for e in fe]
         zero = {s: 0 for s in self.states}
         self.hessV0 = np.array(sp.hessian(V, self.states).subs(zero).evalf(), dtype=float)
         self.V_f = sp.lambdify(self.states, V, "numpy")
@@ -401,6 +427,14 @@ class _Problem:
         self.V = V
         self._hess: list | None = None
         self.hess0 = np.zeros((self.n, self.n))
+
+    def field_finite(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Per box: every component of F has a finite enclosure (F defined on the box)."""
+        ok = np.ones(lo.shape[0], dtype=bool)
+        for prog in self.field_iv:
+            a, b = prog(lo, hi)
+            ok &= np.isfinite(a) & np.isfinite(b)
+        return ok
 
     def _hessian_programs(self, field: sp.Matrix) -> list:
         vdot = sum((sp.diff(self.V, x) * field[i] for i, x in enumerate(self.states)), 0)
@@ -476,6 +510,8 @@ class _Problem:
                 a, b = progs[i][j](lo, hi)
                 hlo[i, j], hhi[i, j] = a.min(), b.max()
         if not (np.all(np.isfinite(hlo)) and np.all(np.isfinite(hhi))):
+            return False
+        if not self.field_finite(lo, hi).all():
             return False
         lo_s = np.minimum(hlo, hlo.T)
         hi_s = np.maximum(hhi, hhi.T)
@@ -580,7 +616,10 @@ def _bnb(prob, blo, bhi, level, inner, scale, caps, faces=False) -> _Test:
             done |= np.all((blo >= -inner) & (bhi <= inner), axis=1)
         if not faces:
             _, dhi = prob.vdot_iv(blo, bhi)
-            done |= dhi < 0
+            neg = dhi < 0
+            if neg.any():
+                neg[neg] = prob.field_finite(blo[neg], bhi[neg])
+            done |= neg
         proved += int(done.sum())
         blo, bhi = blo[~done], bhi[~done]
         if blo.shape[0] == 0:
@@ -650,8 +689,19 @@ def _falsifying_level(prob: _Problem, scale: np.ndarray, inner: np.ndarray, rng,
 
 
 # -------------------------------------------------------------- cross-check
-def _converges(ode, x0: np.ndarray, t_end: float, tol: float) -> bool:
-    rhs, jac = ode
+class _OutOfBudget(Exception):
+    """A cross-check simulation used up its evaluations of the field."""
+
+
+def _converges(ode, x0: np.ndarray, t_end: float, tol: float, budget: int = 20_000) -> bool:
+    f, jac = ode
+    calls = [0]
+
+    def rhs(t, x):
+        calls[0] += 1
+        if calls[0] > budget:
+            raise _OutOfBudget
+        return f(t, x)
 
     def near(_t, x):
         return np.linalg.norm(x) - tol
@@ -661,6 +711,8 @@ def _converges(ode, x0: np.ndarray, t_end: float, tol: float) -> bool:
         sol = scipy.integrate.solve_ivp(
             rhs, (0.0, t_end), x0, method="LSODA", rtol=1e-9, atol=1e-12, events=near, jac=jac
         )
+    except _OutOfBudget:
+        return False
     except (ValueError, FloatingPointError, ZeroDivisionError):  # pragma: no cover
         return False
     return bool(sol.status == 1 or np.linalg.norm(sol.y[:, -1]) <= tol)
