@@ -223,3 +223,21 @@ def test_a_hostile_file_exits_2_names_the_key_and_writes_nothing(
     err = capsys.readouterr().err
     assert "controller.omega" in err and token in err
     assert not out.exists() and not (tmp_path / "PWNED").exists()
+
+
+def test_the_kanayama_file_is_the_published_law_in_image_features():
+    """omega = -s (k_y y + k_theta sin(theta)), V = k_y y^2/2 + 1 - cos(theta) (Kanayama et al.
+    1990), with the pose from the image (Eqs. 3, 5 inverted), is what the file declares; and
+    its V decreases as dV/dt = -k_theta s sin(theta)^2 along Eq. (11)."""
+    from linetrack_analysis.symbolic.symbols import theta, y
+
+    law = load_controller(EXAMPLES / "kanayama.toml")
+    ky, kt = law.parameter_symbols
+    pose = kinematics.pose_from_image()
+    published = -s * (ky * y + kt * sp.sin(theta))
+    assert sp.simplify(published.subs(pose) - law.omega) == 0
+    V = (ky * y**2 / 2 + 1 - sp.cos(theta)).subs(pose)
+    assert sp.simplify(V - law.lyapunov) == 0
+    loop_ = kinematics.image_dynamics().subs(omega, law.omega)
+    dV = (sp.Matrix([V]).jacobian([c1, c3]) * loop_)[0]
+    assert sp.simplify(dV + kt * s * sp.sin(theta).subs(pose) ** 2) == 0

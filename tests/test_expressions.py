@@ -53,7 +53,7 @@ ACCEPTED = [
     ("log(c1)", sp.log(c1)),
     ("abs(c1)", sp.Abs(c1)),
     ("sign(c1)", sp.sign(c1)),
-    ("sinc(c1)", sp.sinc(c1)),
+    ("sinc(c1)", sp.Piecewise((1, sp.Eq(c1, 0)), (sp.sin(c1) / c1, True))),
     ("min(c1, c3)", sp.Min(c1, c3)),
     ("max(c1, c3, 1)", sp.Max(c1, c3, 1)),
     ("where(c1 < 0, c3, 1)", sp.Piecewise((c3, c1 < 0), (1, True))),

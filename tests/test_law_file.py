@@ -48,9 +48,9 @@ def _paper_values() -> dict:
 
 def _jacobian_at_zero(law: controllers.Controller) -> sp.Matrix:
     """The closed loop Eq. (11) + the law, linearised at c = 0 (sinc written out, limits taken)."""
-    loop = kinematics.image_dynamics().subs(omega, law.omega)
+    loop = kinematics.image_dynamics().subs(omega, _written_out(law.omega))
     jac = loop.jacobian([c1, c3]).subs(c3, 0)
-    return jac.applyfunc(lambda e: sp.limit(e.replace(sp.sinc, lambda z: sp.sin(z) / z), c1, 0))
+    return jac.applyfunc(lambda e: sp.limit(e, c1, 0))
 
 
 def _poles(law: controllers.Controller) -> list[complex]:
@@ -142,8 +142,7 @@ def test_samson_example_is_samsons_law_through_the_inverse_map():
     samson = directed.law("samson").xreplace(gains)
     in_image = samson.subs({y: y_of, theta: theta_of})
 
-    def written_out(e):
-        return e.replace(sp.sinc, lambda z: sp.sin(z) / z)
+    written_out = _written_out
 
     assert sp.simplify(written_out(in_image) - written_out(law.omega)) == 0
     assert [p.key for p in law.parameters] == ["samson.k2", "samson.k3"]
@@ -198,6 +197,12 @@ def test_the_name_tables_agree_with_the_compiled_engines():
     assert set(elaws._FEATURES) == set(FEATURES["endpoint"])
 
 
+def _written_out(e):
+    """``sinc`` as ``sin(z)/z``, sympy's or the parser's (a ``Piecewise`` with 1 at 0)."""
+    e = e.replace(sp.sinc, lambda z: sp.sin(z) / z)
+    return e.replace(lambda n: isinstance(n, sp.Piecewise), lambda n: n.args[-1].expr)
+
+
 # -- the other kinds ---------------------------------------------------------------------------
 
 
@@ -213,7 +218,8 @@ def test_a_directed_law_from_a_file_is_the_builtin_samson():
     }
     law = controller_from_dict(data)
     gains = {directed.k2: sp.Symbol("k2", real=True), directed.k3: sp.Symbol("k3", real=True)}
-    assert law.omega == directed.law("samson").xreplace(gains)
+    builtin = directed.law("samson").xreplace(gains)
+    assert sp.simplify(_written_out(law.omega) - _written_out(builtin)) == 0
     assert law.heading == "unwrapped" and law.domain is None and law.at_barrier is None
 
 

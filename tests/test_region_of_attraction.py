@@ -71,7 +71,7 @@ def test_paper_law_with_eq12_is_certified_on_the_whole_domain(paper):
     assert sp.simplify(res.dV_dt + 3 * c1**2) == 0  # -K2 c1^2 with K2 = 3
     assert res.crosscheck[0] >= 8 and res.crosscheck[1] == res.crosscheck[0]
     out = json.loads(json.dumps(res.to_json()))
-    assert out["level"] == "inf" and out["whole_domain"] is True
+    assert out["level"] is None and out["whole_domain"] is True
 
 
 def test_the_issue_v_is_not_a_semidefinite_certificate(paper):

@@ -256,7 +256,7 @@ class Analysis(Record):
             return
         b = self.bound
         findings = self.findings
-        values = {k: sp.Float(v) for k, v in _values(b).items()}
+        values = {k: sp.Float(v) for k, v in _own_line_values(b).items()}
         rates = sp.lambdify(findings.states, list(findings.field.xreplace(values)), "numpy")
         lim = 2.0
         if reg is not None and reg.certified and not reg.whole_domain and reg.V is not None:
@@ -289,11 +289,13 @@ def _signs(b: Bound) -> tuple[tuple[str, int], ...]:
     return tuple((n, 1 if getattr(b.scenario, n) > 0 else -1) for n in ("f", "h", "s"))
 
 
-def _values(b: Bound) -> dict[sp.Symbol, float]:
+def _own_line_values(b: Bound) -> dict[sp.Symbol, float]:
+    """The numbers of a line law in its own symbols: its parameters' values and ``f, h, s``."""
     sc = b.scenario
     out = {f: sc.f, h: sc.h, s: sc.s}
-    for par in b.controller.parameters:  # the slots' values are the bound scenario's gains
-        out[par.symbol] = float(getattr(sc, par.name))
+    for par in b.law.parameters:
+        slot = b.slot_of(par.name)
+        out[par.symbol] = float(getattr(sc, slot)) if slot else b.fixed[par.name]
     return out
 
 
@@ -359,6 +361,7 @@ def _line_numbers(b: Bound, quick: bool, robustness: bool, progress) -> LineNumb
     progress("sweep")
     best = summ.best
     sweep_out = {
+        "criterion": summ.criterion,
         "closed_loops": summ.closed_loops,
         "distinct_loops": summ.distinct_loops,
         "converged": summ.converged,
@@ -391,13 +394,34 @@ def _line_numbers(b: Bound, quick: bool, robustness: bool, progress) -> LineNumb
 
 
 def _region(findings: loop_.LoopFindings, values, law: Controller):
-    from ..numeric.region_of_attraction import certify_region
+    from ..numeric.region_of_attraction import RegionOfAttraction, certify_region
 
-    field_ = findings.field.xreplace({k: sp.Float(v) for k, v in values.items()})
-    V = None
-    if law.lyapunov is not None:
-        V = law.lyapunov.xreplace({k: sp.Float(v) for k, v in values.items()})
-    return certify_region(field_, findings.states, V)
+    nums = {k: sp.Float(v) for k, v in values.items()}
+    field_ = findings.field.xreplace(nums)
+
+    def certify(V):
+        try:
+            return certify_region(field_, findings.states, V)
+        except ValueError as exc:  # a node the interval arithmetic cannot enclose
+            return RegionOfAttraction(
+                method=f"not certified: {exc}",
+                certified=False,
+                level=0.0,
+                whole_domain=False,
+                V=V if V is not None else sp.nan,
+                states=findings.states,
+            )
+
+    if law.lyapunov is None:
+        return certify(None)
+    own = certify(law.lyapunov.xreplace(nums))
+    if own.certified:
+        return own
+    # the law's V certifies nothing: the quadratic V of the linearisation may
+    quad = certify(None)
+    if not quad.certified:
+        return own
+    return replace(quad, method=f"the law's V: {own.method}; instead, {quad.method}")
 
 
 def _verdicts(a: Analysis) -> tuple[str, ...]:
@@ -475,9 +499,10 @@ def analyze(
     if law.kind != "line":
         return _analyze_other(law, sc, rate, done, quick)
     b = bind(law, sc)
-    findings = loop_.loop_findings(b.controller, _signs(b))
+    # the symbolic part in the law's own names; the engines run the bound law (the same loop)
+    findings = loop_.loop_findings(law, _signs(b))
     done("symbolic")
-    values = _values(b)
+    values = _own_line_values(b)
     poles = _poles(findings, values)
     stable = bool(findings.equilibrium and poles and max(p[0] for p in poles) < 0)
     delay = (
@@ -485,7 +510,7 @@ def analyze(
         if stable
         else None
     )
-    region = _region(findings, values, b.controller) if findings.equilibrium else None
+    region = _region(findings, values, law) if findings.equilibrium else None
     done("region of attraction")
     roa = (
         region.to_json()

@@ -122,8 +122,61 @@ def to_casadi(
     list of casadi.SX
         One ``SX`` per expression (``sympy.lambdify`` onto CasADi's functions).
     """
-    fn = sp.lambdify(list(args), list(exprs), modules=[_CASADI_NAMESPACE])
+    ready = [_casadi_ready(e) for e in exprs]
+    fn = sp.lambdify(list(args), ready, modules=[_CASADI_NAMESPACE])
     return [ca.SX(e) for e in fn(*values)]
+
+
+#: Calls CasADi computes symbolically where sympy's printer would write Python's ``if``/``and``.
+_CA_SINC, _CA_IF, _CA_AND, _CA_OR, _CA_NOT, _CA_MIN, _CA_MAX = (
+    sp.Function(name)
+    for name in ("ca_sinc", "ca_if_else", "ca_and", "ca_or", "ca_not", "ca_min", "ca_max")
+)
+
+
+def _casadi_ready(expr: sp.Expr) -> sp.Expr:
+    """``sinc``, ``Piecewise`` and the logical connectives as calls CasADi evaluates (a user's law)."""
+    if not isinstance(expr, sp.Basic) or not expr.has(sp.sinc, sp.Piecewise, sp.And, sp.Or, sp.Not):
+        return expr
+
+    def piecewise(*pairs):
+        (value, cond), rest = pairs[0], pairs[1:]
+        if cond == sp.true or not rest:
+            return value
+        return _CA_IF(cond, value, piecewise(*rest))
+
+    # Min and Max first: they refuse arguments that are not comparable (the calls below)
+    out = expr.replace(sp.Min, _CA_MIN).replace(sp.Max, _CA_MAX)
+    out = out.replace(sp.sinc, _CA_SINC)
+    out = out.replace(sp.Piecewise, lambda *pairs: piecewise(*(tuple(p) for p in pairs)))
+    out = out.replace(sp.And, _CA_AND).replace(sp.Or, _CA_OR).replace(sp.Not, _CA_NOT)
+    return out
+
+
+def _ca_sinc(x):
+    # sin(x)/x, by its Taylor polynomial near 0 so that neither it nor its derivative is 0/0
+    return ca.if_else(ca.fabs(x) < 1e-4, 1 - x**2 / 6 + x**4 / 120, ca.sin(x) / x)
+
+
+_CASADI_NAMESPACE.update(
+    {
+        "ca_sinc": _ca_sinc,
+        "ca_if_else": lambda c, a, b: ca.if_else(c, a, b),
+        "ca_and": lambda *a: _fold(ca.logic_and, a),
+        "ca_or": lambda *a: _fold(ca.logic_or, a),
+        "ca_not": ca.logic_not,
+        "ca_min": lambda *a: _fold(ca.fmin, a),
+        "ca_max": lambda *a: _fold(ca.fmax, a),
+        "tanh": ca.tanh,
+    }
+)
+
+
+def _fold(op, items):
+    out = items[0]
+    for item in items[1:]:
+        out = op(out, item)
+    return out
 
 
 def _split(sym: ca.SX) -> list[ca.SX]:

@@ -230,6 +230,26 @@ def _tanh(a: Pair) -> Pair:
     return _monotone(np.tanh, a, lo_clip=-1.0, hi_clip=1.0)
 
 
+#: The global minimum of sin(x)/x (at x = 4.4934...), rounded down: a bound for every box.
+_SINC_MIN = -0.2172336282112216 - 1e-12
+
+
+def _sinc(a: Pair) -> Pair:
+    """``sin(x)/x`` (1 at 0): even, decreasing in ``|x|`` on ``[0, pi]``, in ``[_SINC_MIN, 1]``."""
+    lo, hi = a
+    with np.errstate(invalid="ignore"):
+        alo = np.where((lo <= 0) & (hi >= 0), 0.0, np.minimum(np.abs(lo), np.abs(hi)))
+        ahi = np.maximum(np.abs(lo), np.abs(hi))
+        inside = np.isfinite(ahi) & (ahi <= 3.0)  # well inside [0, pi], where it is monotone
+
+        def sinc(x):
+            return np.where(x == 0, 1.0, np.sin(x) / np.where(x == 0, 1.0, x))
+
+        rlo = np.where(inside, _down(sinc(ahi), 2 * _LIB_ULPS), _SINC_MIN)
+        rhi = np.where(inside, _up(sinc(alo), 2 * _LIB_ULPS), 1.0)
+    return _clean(np.maximum(rlo, _SINC_MIN), np.minimum(rhi, 1.0))
+
+
 def _atan2(y: Pair, x: Pair) -> Pair:
     """``atan2(y, x)``: exact corner hull off the branch cut, else ``[-pi, pi]``."""
     ylo, yhi = y
@@ -286,6 +306,7 @@ _UNARY: dict[type, str] = {
     sp.exp: "exp",
     sp.log: "log",
     sp.tanh: "tanh",
+    sp.sinc: "sinc",
     sp.Abs: "abs",
     sp.sign: "sign",
 }
@@ -528,6 +549,7 @@ _FUNCS: dict[str, Callable[[Pair], Pair]] = {
     "exp": _exp,
     "log": _log,
     "tanh": _tanh,
+    "sinc": _sinc,
     "abs": _abs,
     "sign": _sign,
 }

@@ -40,7 +40,7 @@ import numpy as np
 import sympy as sp
 
 from ..defaults import get_default
-from ..symbolic import kinematics, lyapunov
+from ..symbolic import controllers, kinematics, lyapunov
 from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 from . import casadi_model
@@ -163,7 +163,8 @@ def _feedback_form(law: Controller) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
     plant = kinematics.image_dynamics()
     A0 = plant.jacobian(c).subs(at_zero).subs(omega, 0).applyfunc(sp.simplify)
     B = plant.diff(omega).subs(at_zero).applyfunc(sp.simplify)
-    K = sp.Matrix([law.omega]).jacobian(c).subs(at_zero).applyfunc(sp.simplify)
+    # a limit where the law has a removable singularity at c = 0 (Samson's sinc)
+    K = controllers.jacobian_at(sp.Matrix([law.omega]), (c1, c3), at_zero)
     return A0, B, K
 
 

@@ -144,14 +144,15 @@ class RegionOfAttraction:
         Returns
         -------
         dict
-            Every attribute; sympy expressions as strings, ``level`` a float
-            or the string ``"inf"`` for the whole domain (JSON has no
-            infinity), ``crosscheck`` as ``{"started", "converged"}``.
+            Every attribute but the wall time (the JSON is the same on every run); sympy
+            expressions as strings, ``level`` a float, or ``None`` for the whole domain
+            (JSON has no infinity; ``whole_domain`` says so), ``crosscheck`` as
+            ``{"started", "converged"}``.
         """
         return {
             "method": self.method,
             "certified": self.certified,
-            "level": "inf" if math.isinf(self.level) else float(self.level),
+            "level": None if math.isinf(self.level) else float(self.level),
             "whole_domain": self.whole_domain,
             "V": str(self.V),
             "dV_dt": None if self.dV_dt is None else str(self.dV_dt),
@@ -161,7 +162,6 @@ class RegionOfAttraction:
             "bound_hit": self.bound_hit,
             "inner_box": [float(r) for r in self.inner_box],
             "level_tests": self.level_tests,
-            "seconds": round(self.seconds, 3),
         }
 
 

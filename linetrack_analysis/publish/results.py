@@ -122,7 +122,7 @@ def handed_over(**results: Any) -> Iterator[Path]:
 
 
 #: The shipped example laws, analysed by chapter 12 and ``linetrack report``.
-EXAMPLE_LAWS = ("paper.toml", "linear.toml", "samson.toml", "unstable.toml")
+EXAMPLE_LAWS = ("paper.toml", "linear.toml", "kanayama.toml", "unstable.toml")
 #: Names the law files a chapter analyses instead of the examples (``os.pathsep``-separated).
 CONTROLLERS_ENV = "LINETRACK_CONTROLLERS"
 

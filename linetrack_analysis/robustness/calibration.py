@@ -30,7 +30,7 @@ from ..numeric.bisection import Margin, refine_margin
 from ..numeric.linear_forms import line_law
 from ..numeric.scenario import Scenario
 from ..records import Record
-from ..symbolic import kinematics, lyapunov
+from ..symbolic import controllers, kinematics, lyapunov
 from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
 from .config import RobustnessConfig, space
@@ -106,7 +106,7 @@ def calibration_jacobian(controller: str | Controller = "paper") -> sp.Matrix:
 def _calibration_jacobian(law: Controller) -> sp.Matrix:
     perturbed = lyapunov.perturbed_law(law.omega).subs(omega_max, sp.oo)
     loop = kinematics.image_dynamics().subs(omega, perturbed)
-    return loop.jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0}).applyfunc(sp.simplify)
+    return controllers.jacobian_at(loop, (c1, c3), {c1: 0, c3: 0})
 
 
 @dataclass(frozen=True)

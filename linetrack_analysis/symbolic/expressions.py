@@ -107,10 +107,19 @@ _SYMPY_FUNCTIONS: dict[str, Callable[..., sp.Expr]] = {
     "log": sp.log,
     "abs": sp.Abs,
     "sign": sp.sign,
-    "sinc": sp.sinc,
+    "sinc": lambda x: _sinc_expr(x),
     "min": sp.Min,
     "max": sp.Max,
 }
+
+
+def _sinc_expr(x: sp.Expr) -> sp.Expr:
+    """``sin(x)/x``, 1 at 0, as a ``Piecewise``: its derivative is defined at 0 as well.
+
+    sympy's own ``sinc`` differentiates to ``cos(x)/x - sin(x)/x**2``, which every numeric
+    printer evaluates as 0/0 at ``x = 0`` (the goal of a law written with it, as Samson's is).
+    """
+    return sp.Piecewise((sp.Integer(1), sp.Eq(x, 0)), (sp.sin(x) / x, True))
 
 
 def _sign(x: float) -> float:
