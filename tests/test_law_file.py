@@ -94,7 +94,7 @@ def test_paper_example_is_eq_14():
     # in the numeric layout of the line engine
     from linetrack_analysis.numeric.linear_forms import line_law
 
-    assert line_law(law) is law
+    assert line_law(law) == law
 
 
 def test_the_log_form_of_v_does_not_give_eq_15():

@@ -53,7 +53,8 @@ def test_every_number_of_the_findings_is_printed_by_a_chapter():
     robot = _section("From the paper to your robot").split("```", 1)[0]
     direction = _section("Section VII: a directed line").split("```", 1)[0]
     endpoint = _section("Section VII: parking on the end point").split("```", 1)[0]
-    findings = found[found.index("The numbers below") :] + robot + direction + endpoint
+    own = _section("A law of your own").split("```", 1)[0]
+    findings = found[found.index("The numbers below") :] + robot + direction + endpoint + own
     numbers = _result_numbers(findings)
     assert len(numbers) > 20  # the check has something to check
     outputs = _notebook_outputs()

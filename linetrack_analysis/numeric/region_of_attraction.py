@@ -139,7 +139,7 @@ class RegionOfAttraction:
     states: tuple[sp.Symbol, ...] = dc_field(default=(), repr=False)
 
     def to_json(self) -> dict[str, Any]:
-        """A JSON-safe dict of the result.
+        """A JSON-safe dict of the result (no equation).
 
         Returns
         -------
