@@ -30,8 +30,9 @@ format: setup
 	$(VENV)/bin/ruff format linetrack_analysis tests benchmarks
 	$(VENV)/bin/ruff check --fix linetrack_analysis tests benchmarks
 
+# both cores: one pytest worker each, a test file's tests on one worker (module fixtures run once)
 test: setup setup-debian lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n auto --dist loadfile
 
 report: setup setup-debian
 	$(PY) -m linetrack_analysis.cli report --out reports

@@ -38,6 +38,13 @@ reals = st.floats(min_value=-5.0, max_value=5.0, allow_nan=False)
 positives = st.floats(min_value=-2.0, max_value=2.0).map(lambda e: 10.0**e)
 
 
+def pytest_collection_modifyitems(config, items):
+    """The slow tier's files first: under ``pytest -n auto --dist loadfile`` (``make test``) the
+    longest file starts at once instead of last, on one core while the other takes the rest."""
+    slow = {item.path for item in items if item.get_closest_marker("notebook")}
+    items.sort(key=lambda item: item.path not in slow)  # stable: each file keeps its order
+
+
 @pytest.fixture(scope="session")
 def report():
     """The full verification, computed once."""

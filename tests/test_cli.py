@@ -40,23 +40,28 @@ def test_check_table(capsys):
     assert "(7)" in out and "differs" in out and "typo" in out
 
 
-@pytest.fixture
-def small_direction(monkeypatch):
-    """The report's Section VII studies on coarse grids (the full ones are chapters 9 and 10's)."""
+@pytest.fixture(scope="module")
+def two_reports(tmp_path_factory):
+    """Two report runs into two folders, the Section VII studies on coarse grids (the full ones
+    are chapters 9 and 10's) and of the example laws (chapter 12) the one without numbers of its
+    own (the paper's beside it)."""
     from linetrack_analysis.numeric import scenario
 
-    for key, value in (("n_y", 8), ("n_theta", 16), ("mpc_n_y", 1), ("mpc_n_theta", 1)):
-        monkeypatch.setitem(scenario.DIRECTION_DEFAULTS, key, value)
-    for key, value in (("n_u", 4), ("n_v", 3), ("n_theta", 8), ("mpc_samples", 1)):
-        monkeypatch.setitem(scenario.ENDPOINT_DEFAULTS, key, value)
-    # of the example laws (chapter 12), the one without numbers of its own (the paper's beside it)
     unstable = Path(__file__).resolve().parent.parent / "docs/examples/controllers/unstable.toml"
-    monkeypatch.setenv(results.CONTROLLERS_ENV, str(unstable))
+    root = tmp_path_factory.mktemp("two-reports")
+    with pytest.MonkeyPatch.context() as mp:
+        for key, value in (("n_y", 8), ("n_theta", 16), ("mpc_n_y", 1), ("mpc_n_theta", 1)):
+            mp.setitem(scenario.DIRECTION_DEFAULTS, key, value)
+        for key, value in (("n_u", 4), ("n_v", 3), ("n_theta", 8), ("mpc_samples", 1)):
+            mp.setitem(scenario.ENDPOINT_DEFAULTS, key, value)
+        mp.setenv(results.CONTROLLERS_ENV, str(unstable))
+        status = [main(["report", "--out", str(root / n), "--skip-notebooks"]) for n in "ab"]
+    return status, root / "a", root / "b"
 
 
-def test_report_writes_markdown_and_json(tmp_path, small_direction):
-    out = tmp_path / "reports"
-    assert main(["report", "--out", str(out), "--skip-notebooks"]) == 0
+def test_report_writes_markdown_and_json(two_reports):
+    status, out, _ = two_reports
+    assert status == [0, 0]
     md = (out / "verification.md").read_text()
     assert "| (7) | **differs**" in md
     assert json.loads((out / "verification.json").read_text())["consistent"] is True
@@ -77,9 +82,9 @@ def test_report_writes_markdown_and_json(tmp_path, small_direction):
     assert law["locally_stable"] is False and law["beside"]["locally_stable"] is True
 
 
-def test_report_is_reproducible(tmp_path, small_direction):
-    for name in ("a", "b"):
-        assert main(["report", "--out", str(tmp_path / name), "--skip-notebooks"]) == 0
+def test_report_is_reproducible(two_reports):
+    status, a, b = two_reports
+    assert status == [0, 0]
     for fname in (
         "verification.md",
         "verification.json",
@@ -92,7 +97,7 @@ def test_report_is_reproducible(tmp_path, small_direction):
         "endpoint/endpoint.json",
         "endpoint/endpoint_maps.csv",
     ):
-        assert (tmp_path / "a" / fname).read_bytes() == (tmp_path / "b" / fname).read_bytes()
+        assert (a / fname).read_bytes() == (b / fname).read_bytes()
 
 
 def test_report_to_a_file_is_an_input_error(tmp_path, capsys):

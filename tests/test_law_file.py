@@ -379,7 +379,14 @@ def _set(path, value):
     return change
 
 
-_DELETE = object()
+class _Deleted:
+    """The key left out (its ``repr`` names it, the same in every pytest-xdist worker)."""
+
+    def __repr__(self) -> str:
+        return "<deleted>"
+
+
+_DELETE = _Deleted()
 C = "controller"
 P = (C, "parameters")
 

@@ -1,20 +1,36 @@
-"""Every notebook executes, its stored outputs are current, and the combined PDF is built."""
+"""Every chapter executes (quick mode), its stored outputs are current (its stamp), and the
+combined PDF is built."""
 
 from __future__ import annotations
 
 import itertools
+import re
 
 import nbformat
 import pytest
 
 from linetrack_analysis.publish import notebooks as publish
+from linetrack_analysis.publish import stamps
 
-pytestmark = pytest.mark.notebook
+
+def _reads_results(nb) -> bool:
+    """Whether a chapter reads a study of :mod:`.results` (else quick mode cannot change it,
+    and its quick execution is a full one that must reproduce what is stored)."""
+    pattern = re.compile(r"from linetrack_analysis\.publish import [^\n]*\bresults\b")
+    return any(pattern.search(c.source) for c in nb.cells if c.cell_type == "code")
 
 
 @pytest.fixture(scope="module")
 def executed():
-    return {path.name: (path, publish.execute_notebook(path)) for path in publish.notebook_paths()}
+    # every chapter once, in quick mode: small studies, the same code paths
+    return {
+        path.name: (path, publish.execute_notebook(path, quick=True))
+        for path in publish.notebook_paths()
+    }
+
+
+def _stored(path):
+    return nbformat.read(path, as_version=4)
 
 
 def test_there_are_chapters_in_reading_order():
@@ -22,42 +38,80 @@ def test_there_are_chapters_in_reading_order():
     assert len(names) >= 6 and names == sorted(names)
 
 
+def _errors(nb):
+    return [
+        o
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.get("outputs", [])
+        if o.output_type == "error"
+    ]
+
+
+@pytest.mark.notebook
 def test_notebooks_execute_without_error(executed):
     for name, (_, nb) in executed.items():
-        errors = [
-            o
-            for c in nb.cells
-            if c.cell_type == "code"
-            for o in c.get("outputs", [])
-            if o.output_type == "error"
-        ]
-        assert not errors, name
+        assert not _errors(nb), name
 
 
-def test_stored_outputs_match_a_fresh_run(executed):
+@pytest.mark.notebook
+def test_chapters_without_studies_reproduce_their_stored_outputs(executed):
+    compared = 0
     for name, (path, fresh) in executed.items():
-        stored = nbformat.read(path, as_version=4)
+        stored = _stored(path)
+        if _reads_results(stored):
+            continue
+        compared += 1
         assert publish.comparable_outputs(stored) == publish.comparable_outputs(fresh), (
-            f"{name}: stored outputs are stale; run `make report` to refresh them"
+            f"{name}: stored outputs differ from a fresh run; run `make report` to refresh them"
         )
+    assert compared >= 5
 
 
-def test_notebook_metadata_fixes_title_authors_date(executed):
-    for name, (path, _) in executed.items():
-        meta = nbformat.read(path, as_version=4).metadata
+def test_quick_mode_is_read_only_where_the_studies_are_handed_out():
+    # so a chapter that does not read publish.results runs the same in quick mode
+    from linetrack_analysis.publish import results
+
+    readers = sorted(
+        p.relative_to(stamps.ROOT).as_posix()
+        for p in (stamps.ROOT / "linetrack_analysis").rglob("*.py")
+        if results.QUICK_ENV in p.read_text() or "QUICK_ENV" in p.read_text()
+    )
+    assert readers == [
+        "linetrack_analysis/publish/notebooks.py",
+        "linetrack_analysis/publish/results.py",
+    ]
+
+
+def test_every_stored_chapter_is_current():
+    # the stamp: the package, the inputs, the pins and the chapter's cells it was executed from
+    stale = {p.name: stamps.stale_parts(_stored(p)) for p in publish.notebook_paths()}
+    stale = {name: parts for name, parts in stale.items() if parts}
+    assert not stale, f"stale executed chapters {stale}: run `make report` to execute them again"
+
+
+def test_stored_chapters_hold_no_error():
+    for path in publish.notebook_paths():
+        assert not _errors(_stored(path)), path.name
+
+
+def test_notebook_metadata_fixes_title_authors_date():
+    for path in publish.notebook_paths():
+        meta = _stored(path).metadata
         assert (
             meta.get("title") and meta.get("authors") and meta.get("date") == publish.REPORT_DATE
-        ), name
+        ), path.name
         assert meta["kernelspec"]["name"] == "linetrack-analysis"
 
 
-def test_stored_notebooks_have_no_timings(executed):
-    for path, _ in executed.values():
+def test_stored_notebooks_have_no_timings():
+    for path in publish.notebook_paths():
         text = path.read_text()
         assert '"execution"' not in text and "iopub.execute_input" not in text
 
 
-def test_combined_pdf_contains_the_equation_table_and_kurashiki(executed, tmp_path):
+@pytest.mark.notebook
+def test_combined_pdf_contains_the_equation_table_and_kurashiki(tmp_path):
     from pypdf import PdfReader
 
     from linetrack_analysis.numeric import linearization, scenario, sweep
@@ -77,8 +131,9 @@ def test_combined_pdf_contains_the_equation_table_and_kurashiki(executed, tmp_pa
         "linearization": linearization.linearize(scenario.paper_scenario()).to_json(),
         "sweep": sweep.run_sweep(grid, scenario.paper_scenario()).summary(),
     }
+    # the stored chapters, as `make report` builds the PDF from the current ones
     nb = publish.combined_notebook(
-        publish.summary_notebook(facts), [nb for _, nb in executed.values()]
+        publish.summary_notebook(facts), [_stored(p) for p in publish.notebook_paths()]
     )
     pdf = tmp_path / "linetrack-report.pdf"
     publish.export_pdf(nb, pdf)
@@ -86,6 +141,110 @@ def test_combined_pdf_contains_the_equation_table_and_kurashiki(executed, tmp_pa
     assert "Summary" in text and "differs" in text and "typo" in text
     assert "Kurashiki" in text and "Fig. 2 case" in text
     assert "2026-12-14" in text
+
+
+# -- the stamps ---------------------------------------------------------------------------------
+
+
+def _tree(root):
+    """A small repository: a package file, an input, the pins."""
+    (root / "linetrack_analysis" / "numeric").mkdir(parents=True)
+    (root / "linetrack_analysis" / "numeric" / "law.py").write_text("K = 1\n")
+    (root / "linetrack_analysis" / "scenarios").mkdir()
+    (root / "linetrack_analysis" / "scenarios" / "paper.toml").write_text("[gains]\nK1 = 0.1\n")
+    (root / "docs" / "examples").mkdir(parents=True)
+    (root / "docs" / "examples" / "law.toml").write_text("[controller]\n")
+    (root / "environment.toml").write_text("schema = 1\n")
+    (root / "requirements.lock").write_text("numpy==2.0\n")
+    return root
+
+
+def test_a_stamp_names_what_changed(tmp_path):
+    root = _tree(tmp_path)
+    nb = _stored(publish.notebook_paths()[0])
+    stamped = stamps.stamp_notebook(nb, root=root)
+    assert stamps.stale_parts(stamped, root, fresh=True) == []
+    edits = [
+        ("linetrack_analysis/numeric/law.py", "K = 2\n", "package"),
+        ("linetrack_analysis/scenarios/paper.toml", "[gains]\nK1 = 0.2\n", "package"),
+        ("docs/examples/law.toml", "[controller]\nname = 'x'\n", "inputs"),
+        ("environment.toml", "schema = 2\n", "inputs"),
+        ("requirements.lock", "numpy==2.1\n", "pins"),
+        ("linetrack_analysis/numeric/new.py", "", "package"),  # a new file
+    ]
+    for rel, text, part in edits:
+        path = root / rel
+        before = path.read_text() if path.exists() else None
+        path.write_text(text)
+        assert stamps.stale_parts(stamped, root, fresh=True) == [part], rel
+        if before is None:
+            path.unlink()
+        else:
+            path.write_text(before)
+        assert stamps.stale_parts(stamped, root, fresh=True) == [], rel
+    # what is not source changes nothing: byte code, checkpoints
+    (root / "linetrack_analysis" / "numeric" / "__pycache__").mkdir()
+    (root / "linetrack_analysis" / "numeric" / "__pycache__" / "law.cpython-311.pyc").write_bytes(
+        b"\0"
+    )
+    assert stamps.stale_parts(stamped, root, fresh=True) == []
+    # a changed cell source, a renamed file
+    edited = stamps.stamp_notebook(nb, root=root)
+    edited.cells[0].source += " "
+    assert stamps.stale_parts(edited, root, fresh=True) == ["cells"]
+    (root / "linetrack_analysis" / "numeric" / "law.py").rename(
+        root / "linetrack_analysis" / "numeric" / "laws.py"
+    )
+    assert stamps.stale_parts(stamped, root, fresh=True) == ["package"]
+
+
+def test_a_missing_or_malformed_stamp_is_stale(tmp_path):
+    root = _tree(tmp_path)
+    nb = _stored(publish.notebook_paths()[0])
+    bare = stamps.stamp_notebook(nb, root=root)
+    del bare.metadata[stamps.KEY]
+    assert stamps.stale_parts(bare, root, fresh=True) == ["stamp"]
+    partial = stamps.stamp_notebook(nb, root=root)
+    del partial.metadata[stamps.KEY]["stamp"]["pins"]
+    assert stamps.stale_parts(partial, root, fresh=True) == ["stamp"]
+    corrupt = stamps.stamp_notebook(nb, root=root)
+    corrupt.metadata[stamps.KEY]["stamp"]["package"] = "0" * 64
+    assert stamps.stale_parts(corrupt, root, fresh=True) == ["package"]
+
+
+def test_the_report_executes_only_stale_chapters_and_stamps_them(tmp_path, monkeypatch):
+    folder = tmp_path / "notebooks"
+    folder.mkdir()
+    current, stale = (folder / "01-a.ipynb"), (folder / "02-b.ipynb")
+    first, second = publish.notebook_paths()[:2]
+    nbformat.write(stamps.stamp_notebook(_stored(first)), current)
+    old = stamps.stamp_notebook(_stored(second))
+    old.metadata[stamps.KEY]["stamp"]["package"] = "0" * 64
+    nbformat.write(old, stale)
+    ran = []
+
+    def execute(path, **kw):
+        ran.append(path.name)
+        return _stored(path)
+
+    monkeypatch.setattr(publish, "execute_notebook", execute)
+    monkeypatch.setattr(publish, "export_pdf", lambda nb, path: path.write_bytes(b"%PDF"))
+    monkeypatch.setattr(publish, "summary_notebook", lambda facts: nbformat.v4.new_notebook())
+    before = current.read_bytes()
+    publish.build_reports(tmp_path / "out", {}, notebooks=[current, stale], log=lambda m: None)
+    assert ran == ["02-b.ipynb"]
+    assert current.read_bytes() == before
+    assert stamps.stale_parts(_stored(stale)) == []
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "01-a.pdf",
+        "02-b.pdf",
+        "linetrack-report.pdf",
+    ]
+    ran.clear()
+    publish.build_reports(
+        tmp_path / "out", {}, notebooks=[current, stale], log=lambda m: None, execute_all=True
+    )
+    assert ran == ["01-a.ipynb", "02-b.ipynb"]
 
 
 def _split_streams(nb, interleave=False):

@@ -255,8 +255,11 @@ def _install(env: Environment, venv: Path, lock: Path, extras: tuple[str, ...], 
     # uv is pinned in the lock like everything else; it installs the rest.
     _run([str(python), "-m", "pip", "install", "--quiet", _pinned(env, "uv")])
     uv = str(venv / "bin" / "uv")
-    _run([uv, "pip", "sync", "--python", str(python), str(lock)])
+    # byte-compiled once here, as pip would: with PYTHONDONTWRITEBYTECODE set, as on CI
+    # machines, every process would otherwise compile the whole stack from source again
+    _run([uv, "pip", "sync", "--compile-bytecode", "--python", str(python), str(lock)])
     _run([uv, "pip", "install", "--python", str(python), "--no-deps", "-e", f"{ROOT}[{','.join(extras)}]"])
+    _run([str(python), "-m", "compileall", "-q", "-j", "0", str(ROOT / "linetrack_analysis")])
 
 
 def setup_python(env: Environment) -> None:

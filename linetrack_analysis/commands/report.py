@@ -51,20 +51,28 @@ class ReportResult(Result):
 
 @register
 class Report(Command):
-    """``linetrack report [--out DIR] [--skip-notebooks]`` (no equation)."""
+    """``linetrack report [--out DIR] [--skip-notebooks] [--execute-all]`` (no equation)."""
 
     name = "report"
     order = 100
     help = "write the reports"
     description = (
         "Write the verification, linearisation, simulation and sweep of the paper's scenario, "
-        "execute the notebooks and build their PDFs and linetrack-report.pdf."
+        "execute the notebooks whose stamp is stale (all with --execute-all) and build their "
+        "PDFs and linetrack-report.pdf."
     )
     example = "linetrack report --out reports"
     arguments = (
         out("reports"),
         Argument(
             ("--skip-notebooks",), {"action": "store_true", "help": "no notebooks and no PDFs"}
+        ),
+        Argument(
+            ("--execute-all",),
+            {
+                "action": "store_true",
+                "help": "execute every chapter, also those whose stamp says they are current",
+            },
         ),
     )
 
@@ -87,7 +95,9 @@ class Report(Command):
         from ..publish.pipeline import build_report
 
         try:
-            built = build_report(folder, notebooks=not args.skip_notebooks)
+            built = build_report(
+                folder, notebooks=not args.skip_notebooks, execute_all=args.execute_all
+            )
         except (DirectionError, EndpointError) as exc:
             raise InputError(f"scenario: {exc}") from None
         return ReportResult(built.paths, built.failed)

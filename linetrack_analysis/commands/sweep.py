@@ -170,14 +170,19 @@ class Sweep(Command):
             The sweep and its output folder.
         """
         scenario = load_scenario(args.scenario)  # refused before the numeric stack loads
+        from ..numeric.grid import GridError, load_grid
+
+        try:  # the file too, then what needs the linearisation
+            grid = load_grid(args.grid)
+        except GridError as exc:
+            raise InputError(f"grid: {exc}") from None
         from ..numeric import sweep
         from ..numeric.chunks import SchedulerError
         from ..publish.progress import steps
 
         try:
-            grid = sweep.load_grid(args.grid)
             sweep.check_grid(grid, scenario)
-        except sweep.GridError as exc:
+        except GridError as exc:
             raise InputError(f"grid: {exc}") from None
         folder = out_dir(args.out)
         est = sweep.estimate(grid)

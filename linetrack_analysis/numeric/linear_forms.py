@@ -14,6 +14,7 @@ import sympy as sp
 
 from ..defaults import get_default
 from ..symbolic import controllers, kinematics, lyapunov
+from ..symbolic.cache import derivation
 from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 
@@ -118,14 +119,14 @@ def degree_zero(controller: str | Controller = "paper") -> bool:
     return _degree_zero(line_law(controller))
 
 
-@cache
+@derivation
 def _degree_zero(law: Controller) -> bool:
     lam = sp.Symbol("lambda", positive=True)
     scaled = law.omega.subs({k: lam * k for k in GAINS}, simultaneous=True)
     return sp.simplify(scaled - law.omega) == 0
 
 
-@cache
+@derivation
 def _closed_loop(law: Controller) -> sp.Matrix:
     if law == lyapunov.PAPER:
         return lyapunov.closed_loop()
@@ -148,7 +149,7 @@ def jacobian_sympy(controller: str | Controller = "paper") -> sp.Matrix:
     return _jacobian(line_law(controller))
 
 
-@cache
+@derivation
 def _jacobian(law: Controller) -> sp.Matrix:
     if law == lyapunov.PAPER:  # the built-in: substitution is defined at c = 0
         J = _closed_loop(law).jacobian(sp.Matrix([c1, c3])).subs({c1: 0, c3: 0})
@@ -178,7 +179,7 @@ def closed_forms(controller: str | Controller = "paper") -> dict[str, sp.Expr]:
     return _closed_forms(line_law(controller))
 
 
-@cache
+@derivation
 def _closed_forms(law: Controller) -> dict[str, sp.Expr]:
     pos = {sym: sp.Symbol(sym.name, positive=True) for sym in (K1, K2, K3)}
     back = {v: k for k, v in pos.items()}

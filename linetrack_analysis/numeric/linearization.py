@@ -35,7 +35,6 @@ from functools import cache
 from typing import Any
 
 import casadi as ca
-import control as ct
 import numpy as np
 import sympy as sp
 
@@ -354,6 +353,8 @@ def linearize(scenario: Scenario, controller: str | Controller = "paper") -> Lin
     law = line_law(controller)
     pvec = [scenario.params[sym.name] for sym in casadi_model.PARAMS]
     A = np.array(_jacobian_casadi(law)(pvec).full(), dtype=float)
+    import control as ct  # on demand: python-control imports scipy.signal and matplotlib
+
     system = ct.ss(A, np.zeros((2, 1)), np.eye(2), np.zeros((2, 1)))
     poles = np.asarray(ct.poles(system), dtype=complex)
     poles = poles[np.lexsort((poles.imag, poles.real))]
@@ -494,6 +495,8 @@ def k2_root_locus_system(K1_: float, K3_: float, f_: float, h_: float, s_: float
     subs = {K1: K1_, K3: K3_, f: f_, h: h_, s: s_}
     A0 = np.array(A.subs(K2, 0).subs(subs).tolist(), dtype=float)
     # A = A0 + K2 * B C = A0 - K2 * (-B) C
+    import control as ct
+
     return ct.ss(
         A0, -np.array(B.subs(subs).tolist(), dtype=float), np.array(C.tolist(), dtype=float), 0
     )

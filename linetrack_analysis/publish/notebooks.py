@@ -4,8 +4,9 @@
 the project's kernel by name, ``LINETRACK_HEADLESS=1`` so that interactive
 widgets fall back to static figures) and strips what varies between runs, so
 that two runs give identical files. :func:`build_reports` executes every
-notebook of ``notebooks/``, writes the executed notebooks back (they are
-committed with their outputs), exports a PDF of each with
+stale notebook of ``notebooks/`` (its stamp, :mod:`.stamps`, no longer matches what produced
+it), writes the executed notebooks back with their stamps (they are committed with their
+outputs), exports a PDF of each with
 ``jupyter nbconvert --to pdf``'s exporter (XeLaTeX) and one combined report,
 ``linetrack-report.pdf``, that opens with a one-page summary. Everything is
 built in a temporary folder and moved into place only when all of it
@@ -25,6 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import nbformat
+
+from . import stamps
+from .results import QUICK_ENV
 
 __all__ = [
     "NOTEBOOK_DIR",
@@ -114,7 +118,9 @@ def _normalise(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
     return nb
 
 
-def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode:
+def execute_notebook(
+    path: Path, *, timeout: int = 900, quick: bool = False
+) -> nbformat.NotebookNode:
     """Execute a notebook reproducibly and return it (no equation).
 
     Parameters
@@ -123,6 +129,9 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
         The notebook; it runs with ``notebooks/`` as working folder.
     timeout : int
         Seconds per cell.
+    quick : bool
+        Quick mode (:data:`.results.QUICK_ENV`): the chapter's studies on small grids, the
+        same code paths; for the test tier, never written back.
 
     Returns
     -------
@@ -161,6 +170,7 @@ def execute_notebook(path: Path, *, timeout: int = 900) -> nbformat.NotebookNode
                     "MPLBACKEND": "module://matplotlib_inline.backend_inline",
                     # matplotlib caches font files by path: one cache per venv stays valid
                     "MPLCONFIGDIR": str(Path(sys.prefix) / "matplotlib"),
+                    QUICK_ENV: "1" if quick else "",
                 }
             )
         except CellExecutionError as exc:
@@ -440,9 +450,15 @@ def build_reports(
     *,
     notebooks: list[Path] | None = None,
     write_back: bool = True,
+    execute_all: bool = False,
     log: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr, flush=True),
 ) -> list[Path]:
-    """Execute the notebooks and build one PDF per notebook plus the combined report (no equation).
+    """Execute the stale notebooks and build one PDF per notebook plus the combined report (no equation).
+
+    A chapter whose stamp (:mod:`.stamps`) matches the package, the inputs, the pins and its
+    own cells is current: its stored outputs are what executing it would give, so it is
+    read as stored. Every other chapter is executed and, with ``write_back``, written back
+    carrying the stamp taken before it ran.
 
     Parameters
     ----------
@@ -453,7 +469,9 @@ def build_reports(
     notebooks : list of pathlib.Path, optional
         Defaults to :func:`notebook_paths`.
     write_back : bool
-        Write the executed notebooks back in place (committed outputs).
+        Write the executed notebooks back in place (committed outputs), stamped.
+    execute_all : bool
+        Execute every chapter, current or not (``linetrack report --execute-all``).
     log : callable
         Progress messages.
 
@@ -469,16 +487,26 @@ def build_reports(
     """
     paths = notebooks if notebooks is not None else notebook_paths()
     executed = []
+    chapters = []
     with tempfile.TemporaryDirectory(prefix="linetrack-report-") as tmp:
         stage = Path(tmp)
         for i, path in enumerate(paths, 1):
-            log(f"[{i}/{len(paths)}] executing {path.name}")
-            nb = execute_notebook(path)
-            executed.append((path, nb))
+            stored = nbformat.read(path, as_version=4)
+            stale = stamps.stale_parts(stored)
+            if stale or execute_all:
+                why = f" (stale: {', '.join(stale)})" if stale else ""
+                log(f"[{i}/{len(paths)}] executing {path.name}{why}")
+                before = stamps.current_stamp(stored)
+                nb = stamps.stamp_notebook(execute_notebook(path), before)
+                executed.append((path, nb))
+            else:
+                log(f"[{i}/{len(paths)}] {path.name} is current (its stamp): not executed again")
+                nb = stored
+            chapters.append(nb)
             log(f"[{i}/{len(paths)}] PDF of {path.name}")
             export_pdf(nb, stage / f"{path.stem}.pdf")
         log("combined report")
-        combined = combined_notebook(summary_notebook(facts), [nb for _, nb in executed])
+        combined = combined_notebook(summary_notebook(facts), chapters)
         export_pdf(combined, stage / "linetrack-report.pdf")
         out_dir.mkdir(parents=True, exist_ok=True)
         written = []

@@ -255,6 +255,7 @@ def write_analysis_chapter(analysis: Any, source: Path, out: Path) -> list[Path]
     from ..files import atomic_write, write_output_set
     from . import results
     from .notebooks import NOTEBOOK_DIR, execute_notebook, export_pdf
+    from .stamps import KEY as STAMP_KEY
 
     chapter = NOTEBOOK_DIR / "12-your-controller.ipynb"
     previous = os.environ.get(results.CONTROLLERS_ENV)
@@ -268,6 +269,7 @@ def write_analysis_chapter(analysis: Any, source: Path, out: Path) -> list[Path]
         else:
             os.environ[results.CONTROLLERS_ENV] = previous
     nb.metadata["title"] = f"Your own controller: {analysis.name}"
+    nb.metadata.pop(STAMP_KEY, None)  # the chapter's stamp is of the shipped examples' run
     with tempfile.TemporaryDirectory(prefix="linetrack-chapter-") as tmp:
         pdf = Path(tmp) / f"{analysis.name}.pdf"
         export_pdf(nb, pdf)

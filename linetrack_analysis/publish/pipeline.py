@@ -35,7 +35,11 @@ def _notice(message: str) -> None:
 
 
 def build_report(
-    out: Path, *, notebooks: bool = True, notice: Callable[[str], None] = _notice
+    out: Path,
+    *,
+    notebooks: bool = True,
+    execute_all: bool = False,
+    notice: Callable[[str], None] = _notice,
 ) -> ReportRun:
     """Run and write every study of the paper into ``out``, then the chapters (no equation).
 
@@ -47,7 +51,10 @@ def build_report(
         ``direction/``, ``endpoint/``, ``analyze/`` (the example laws of chapter 12); the
         notebooks' PDFs and ``linetrack-report.pdf``.
     notebooks : bool
-        Execute the notebooks and build the PDFs (``False``: the studies' files only).
+        Execute the stale notebooks (:mod:`.stamps`) and build the PDFs (``False``: the
+        studies' files only).
+    execute_all : bool
+        Execute every notebook, current or not.
     notice : callable
         ``notice(message)``, told as each long study starts (default: a line on stderr).
 
@@ -110,7 +117,7 @@ def build_report(
         sweep=swept, robustness=rob, direction=dirstudy, endpoint=epstudy, analyses=analyses
     ):
         try:
-            paths += build_reports(out, facts)
+            paths += build_reports(out, facts, execute_all=execute_all)
         except (NotebookFailed, RuntimeError) as exc:
             return ReportRun(paths, failed=str(exc))
     return ReportRun(paths)

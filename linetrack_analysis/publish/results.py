@@ -23,6 +23,8 @@ __all__ = [
     "CONTROLLERS_ENV",
     "ENV",
     "EXAMPLE_LAWS",
+    "QUICK",
+    "QUICK_ENV",
     "STORED",
     "analyse_files",
     "controller_files",
@@ -34,11 +36,39 @@ __all__ = [
     "handed_over",
     "paper_robustness",
     "paper_sweep",
+    "quick_mode",
     "store",
 ]
 
 #: The environment variable naming the folder of stored results (set by ``linetrack report``).
 ENV = "LINETRACK_RESULTS"
+#: The environment variable of quick mode: ``1`` runs each chapter's studies small (the test
+#: tier executes every chapter so; the same code paths, never written back).
+QUICK_ENV = "LINETRACK_QUICK"
+#: Quick mode's sizes: the gain grid, the image loop's frames, and each packaged scenario's
+#: grid of initial poses (merged into its file's tables).
+QUICK = {
+    "grid": {
+        "K1": {"values": [0.1]},
+        "K2": {"values": [1.0, 3.0]},
+        "K3": {"values": [3.0, 10.0]},
+        "s": {"values": [0.5, 1.0]},
+    },
+    "image_frames": 30,
+    "direction.toml": {"direction": {"n_y": 6, "n_theta": 12, "mpc_n_y": 1, "mpc_n_theta": 1}},
+    "endpoint.toml": {"endpoint": {"n_u": 4, "n_v": 3, "n_theta": 8, "mpc_samples": 1}},
+}
+
+
+def quick_mode() -> bool:
+    """Whether this process runs in quick mode (:data:`QUICK_ENV` is ``1``; no equation).
+
+    Returns
+    -------
+    bool
+        True in the test tier's execution of the chapters.
+    """
+    return os.environ.get(QUICK_ENV) == "1"
 
 
 def _stored(name: str) -> Any | None:
@@ -51,10 +81,21 @@ def _stored(name: str) -> Any | None:
 
 
 def _packaged(name: str):
-    """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated."""
-    from ..numeric.scenario import packaged_scenario
+    """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated
+    (in quick mode with :data:`QUICK`'s grid of initial poses)."""
+    from ..numeric.scenario import packaged_scenario, scenario_from_dict
 
-    return packaged_scenario(name)
+    if not quick_mode() or name not in QUICK:
+        return packaged_scenario(name)
+    from importlib import resources
+
+    from ..inputs import load_toml
+
+    with resources.as_file(resources.files("linetrack_analysis") / "scenarios" / name) as path:
+        data = load_toml(path, name)
+    for table, keys in QUICK[name].items():
+        data[table] = {**data.get(table, {}), **keys}
+    return scenario_from_dict(data)
 
 
 #: What a report run hands over to the chapters: name -> what it is.
@@ -186,6 +227,8 @@ def paper_sweep():
     from ..numeric import sweep
     from ..numeric.scenario import paper_scenario
 
+    if quick_mode():
+        return sweep.run_sweep(sweep.grid_from_dict(QUICK["grid"]), paper_scenario())
     return _stored("sweep") or sweep.run_sweep(sweep.default_grid(), paper_scenario())
 
 
@@ -200,6 +243,8 @@ def paper_robustness():
     from ..numeric.scenario import paper_scenario
     from ..robustness import RobustnessConfig, run_all
 
+    if quick_mode():
+        return run_all(paper_scenario(), RobustnessConfig(), image_frames=QUICK["image_frames"])
     return _stored("robustness") or run_all(paper_scenario(), RobustnessConfig())
 
 
@@ -224,6 +269,8 @@ def direction_study():
     """
     from ..direction.study import run_direction
 
+    if quick_mode():
+        return run_direction(direction_scenario())
     return _stored("direction") or run_direction(direction_scenario())
 
 
@@ -248,4 +295,6 @@ def endpoint_study():
     """
     from ..endpoint.study import run_endpoint
 
+    if quick_mode():
+        return run_endpoint(endpoint_scenario())
     return _stored("endpoint") or run_endpoint(endpoint_scenario())

@@ -67,6 +67,7 @@ from functools import cache
 
 import sympy as sp
 
+from .cache import derivation
 from .controllers import GAIN_RANGE, Controller, Parameter, Proof, register
 from .controllers import is_zero as _is_zero
 from .geometry import normalised_line, project_floor_point
@@ -107,7 +108,7 @@ CONTROLLERS: dict[str, str] = {
 }
 
 
-@cache
+@derivation
 def directed_feature() -> tuple[sp.Expr, sp.Expr]:
     r"""The directed line's image feature :math:`(\rho, \varphi)` as functions of the pose.
 

@@ -66,6 +66,7 @@ from functools import cache
 
 import sympy as sp
 
+from .cache import derivation
 from .controllers import GAIN_RANGE, Controller, Parameter, Proof, register
 from .controllers import is_zero as _is_zero
 from .directed import directed_feature
@@ -134,7 +135,7 @@ def robot_frame() -> tuple[sp.Expr, sp.Expr]:
     return sp.expand(img[0] * h / f), sp.expand(img[1] * h / f)
 
 
-@cache
+@derivation
 def feature_dynamics() -> sp.Matrix:
     r"""The image dynamics of :math:`(p, q, \varphi)` under the unicycle, Eq. (10).
 
@@ -221,7 +222,7 @@ def polar_coordinates() -> dict[str, sp.Expr]:
     }
 
 
-@cache
+@derivation
 def polar_dynamics() -> dict[str, sp.Expr]:
     r"""``rho', alpha', beta'`` under the unicycle (Eq. 10), derived and written in polar coordinates.
 

@@ -39,6 +39,7 @@ from functools import cache
 
 import sympy as sp
 
+from .cache import derivation
 from .symbols import c1, c3, f, h, lam, theta, u, u1, u2, v, v1, v2, x, y
 
 __all__ = [
@@ -188,7 +189,7 @@ def back_project_image_point(
     return sp.simplify(sol[px]), sp.simplify(sol[py])
 
 
-@cache
+@derivation
 def line_coefficients(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix:
     r"""Homogeneous coefficients :math:`(a_1, a_2, a_3)` of the image of ``y = 0``: Eq. (1).
 
@@ -228,7 +229,7 @@ def line_image(convention: CameraConvention = PAPER_CONVENTION) -> sp.Equality:
     return sp.Eq(a[0] * u + a[1] * v + a[2], 0)
 
 
-@cache
+@derivation
 def normalised_line(convention: CameraConvention = PAPER_CONVENTION) -> tuple[sp.Expr, sp.Expr]:
     r"""Line coefficients :math:`c_1 = a_1/a_2,\ c_3 = a_3/a_2` in terms of the pose: Eqs. (2), (3), (5).
 

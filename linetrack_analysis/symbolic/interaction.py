@@ -39,10 +39,9 @@ References
 
 from __future__ import annotations
 
-from functools import cache
-
 import sympy as sp
 
+from .cache import derivation
 from .geometry import PAPER_CONVENTION, CameraConvention, camera_axes
 from .symbols import c1, c3, f, h, omega, s, theta
 
@@ -132,7 +131,7 @@ def feature_from_coefficients() -> dict[sp.Symbol, sp.Expr]:
     return {rho: -c3 / (f * norm), phi: sp.pi / 2 - sp.atan(c1)}
 
 
-@cache
+@derivation
 def image_dynamics_via_interaction_matrix(
     convention: CameraConvention = PAPER_CONVENTION,
 ) -> sp.Matrix:

@@ -30,10 +30,9 @@ References
 
 from __future__ import annotations
 
-from functools import cache
-
 import sympy as sp
 
+from .cache import derivation
 from .geometry import PAPER_CONVENTION, CameraConvention, gradient_relation, intercept_relation
 from .symbols import dt, dtheta_dt, dx_dt, dy_dt, omega, s, theta, y
 
@@ -61,7 +60,7 @@ def unicycle_constraints() -> list[sp.Equality]:
     ]
 
 
-@cache
+@derivation
 def unicycle() -> sp.Matrix:
     r"""The unicycle kinematics, Eq. (10), solved from :func:`unicycle_constraints`.
 
@@ -100,7 +99,7 @@ def pose_from_image(convention: CameraConvention = PAPER_CONVENTION) -> dict[sp.
     return {theta: theta_sol, y: sp.simplify(y_sol)}
 
 
-@cache
+@derivation
 def image_dynamics(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix:
     r"""The image dynamics, Eq. (11): :math:`\dot c_1, \dot c_3` along the unicycle.
 
@@ -129,7 +128,7 @@ def image_dynamics(convention: CameraConvention = PAPER_CONVENTION) -> sp.Matrix
     return along.subs(back).applyfunc(lambda e: sp.factor(sp.simplify(e)))
 
 
-@cache
+@derivation
 def unicycle_zoh_step() -> sp.Matrix:
     r"""The exact change of pose over a period ``dt`` with ``s`` and ``omega`` held: Eq. (10) integrated.
 

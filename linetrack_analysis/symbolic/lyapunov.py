@@ -29,10 +29,10 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import sympy as sp
 
+from .cache import derivation
 from .controllers import Controller, Parameter, register
 from .kinematics import image_dynamics
 from .symbols import K1, K2, K3, c1, c3, f, h, kappa, omega, omega_max, s
@@ -119,7 +119,7 @@ def lyapunov_function() -> sp.Expr:
     return sp.expand((_C.T * sp.diag(K1, K3) * _C)[0] / 2)
 
 
-@cache
+@derivation
 def lyapunov_derivative() -> sp.Expr:
     r"""The time derivative of Eq. (12) along Eq. (11): Eq. (13).
 
@@ -144,7 +144,7 @@ def control_denominator() -> sp.Expr:
     return sp.factor(sp.cancel(-sp.diff(lyapunov_derivative(), omega) / c1))
 
 
-@cache
+@derivation
 def control_law() -> sp.Expr:
     r"""The control law, Eq. (14): the :math:`\omega` that makes :math:`\dot V = -K_2 c_1^2`.
 
@@ -200,7 +200,7 @@ def gain_homogeneity() -> dict[str, sp.Expr]:
     }
 
 
-@cache
+@derivation
 def perturbed_control_law() -> sp.Expr:
     r"""Eq. (14) as a robot computes it: a miscalibrated camera scale and a limited actuator.
 
@@ -251,7 +251,7 @@ def perturbed_law(law: sp.Expr) -> sp.Expr:
     return sp.Min(sp.Max(calibrated, -omega_max), omega_max)
 
 
-@cache
+@derivation
 def closed_loop() -> sp.Matrix:
     """The closed loop, Eq. (11) with Eq. (14) substituted.
 
