@@ -92,11 +92,28 @@ def voila_url():
 @pytest.mark.browser
 def test_the_page_loads_and_a_slider_moves_the_poles(voila_url, tmp_path):
     from selenium import webdriver
+    from selenium.common.exceptions import StaleElementReferenceException
     from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.by import By
     from selenium.webdriver.common.keys import Keys
     from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
+
+    # the output widget is re-rendered as the figure updates: an element found a moment ago may
+    # be gone when its text is read (more often on a loaded machine), so each read looks again
+    stale = (StaleElementReferenceException,)
+
+    def wait(seconds):
+        return WebDriverWait(browser, seconds, ignored_exceptions=stale)
+
+    def text_when(ok):
+        """The poles' text once ``ok(text)``, read from the element found in the same call."""
+
+        def read(b):
+            text = b.find_element(*poles).text
+            return text if ok(text) else False
+
+        return read
 
     assert Path(CHROMIUM).exists() and Path(CHROMEDRIVER).exists(), (
         "apt-get install chromium chromium-driver"
@@ -125,9 +142,8 @@ def test_the_page_loads_and_a_slider_moves_the_poles(voila_url, tmp_path):
         browser.set_page_load_timeout(120)
         browser.get(voila_url)
         poles = (By.CSS_SELECTOR, ".linetrack-poles pre")
-        WebDriverWait(browser, 180).until(ec.presence_of_element_located(poles))
-        WebDriverWait(browser, 60).until(lambda b: "poles" in b.find_element(*poles).text)
-        before = browser.find_element(*poles).text
+        wait(180).until(ec.presence_of_element_located(poles))
+        before = wait(60).until(text_when(lambda t: "poles" in t))
         shot = tmp_path / "explorer.png"
         assert browser.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
         print(f"\nscreenshot: {shot}")
@@ -140,8 +156,7 @@ def test_the_page_loads_and_a_slider_moves_the_poles(voila_url, tmp_path):
         readout.click()
         readout.send_keys(Keys.CONTROL, "a")
         readout.send_keys("10", Keys.ENTER)
-        WebDriverWait(browser, 60).until(lambda b: b.find_element(*poles).text != before)
-        after = browser.find_element(*poles).text
+        after = wait(60).until(text_when(lambda t: t != before))
         assert after.split(";")[0] != before.split(";")[0], (before, after)
         want = explorer.poles_text(explorer.explore(10.0, 100.0, 0.5, 0, 0.0, 5.0))
         assert after.split(";")[0] == want.split(";")[0]
