@@ -84,13 +84,17 @@ DEFAULTS: dict[str, Any] = {
     "sweep.validation_seed": 20261214,
     # -- the directed-line study (Section VII, problem 1; direction.*): the settling band is this
     #    fraction of the nearer limit and this heading; lanes per kernel call; the DOP853
-    #    reference of the RK4 maps; a limit counts as crossed beyond this depth (integration error)
+    #    reference of the maps (scipy's); a limit counts as crossed beyond this depth
     "direction.settle_fraction": 0.02,
     "direction.settle_heading_deg": 2.0,
     "direction.chunk": 20_000,
-    "direction.reference_rtol": 1e-10,
-    "direction.reference_atol": 1e-12,
+    "direction.reference_rtol": 1e-12,
+    "direction.reference_atol": 1e-14,
     "direction.violation_tol": 1e-5,
+    # the continuous maps' DOP853 tolerances and step budget per lane and record
+    "direction.map_rtol": 1e-9,
+    "direction.map_atol": 1e-11,
+    "direction.max_steps": 1_000_000,
     "direction.validate": 40,
     # a bounded run still outside the band is looked at again up to this many horizons
     "direction.bounded_max_look": 4.0,
@@ -104,8 +108,12 @@ DEFAULTS: dict[str, Any] = {
     "endpoint.tail_fraction": 0.25,
     "endpoint.max_look": 4.0,
     "endpoint.chunk": 20_000,
-    "endpoint.reference_rtol": 1e-10,
-    "endpoint.reference_atol": 1e-12,
+    "endpoint.reference_rtol": 1e-12,
+    "endpoint.reference_atol": 1e-14,
+    # the continuous maps' DOP853 tolerances and step budget per lane and record
+    "endpoint.map_rtol": 1e-8,
+    "endpoint.map_atol": 1e-10,
+    "endpoint.max_steps": 1_000_000,
     "endpoint.validate": 24,
     "endpoint.fov_tol": 1e-6,
     # -- robustness studies: CVODES tolerances of their continuous loops

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 from conftest import ROOT
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linetrack_analysis.direction import laws, maps, study
@@ -204,20 +204,88 @@ def test_a_start_outside_the_feasible_set_crosses(params):
     assert r.y_high[0] > LIMITS["y_max"] + 1e-3
 
 
-def test_the_rk4_maps_agree_with_dop853(params):
+def test_the_adaptive_maps_agree_with_the_reference(params):
     y0 = np.array([0.2, -0.8, 1.2, 0.0])
     th0 = np.array([3.0, -2.0, 0.8, -1.0])
-    for c in range(len(laws.controller_names())):
+    for c, name in enumerate(laws.controller_names()):
         v = maps.validate(np.full(4, c), y0, th0, params, 20.0, 0.02)
-        if laws.controller_names()[c] == "blf":
+        assert v["map_rtol"] > v["reference_rtol"]  # the reference is the tighter
+        if name == "blf":
             continue  # stiff at its barrier: its own, larger error is measured and used
-        assert v["max_state_error"] < 1e-6 and v["max_extreme_error"] < 1e-5, v
+        assert v["max_state_error"] < 1e-7 and v["max_extreme_error"] < 1e-6, v
+        assert v["max_settling_error"] < 1e-5, v  # located, not the step's resolution
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    st.floats(-0.95, 1.45), st.floats(-math.pi, math.pi), st.sampled_from(("samson", "gvf", "ours"))
+)
+def test_any_pose_agrees_with_the_reference(y0, th0, name):
+    sc = load_scenario(DIRECTION_TOML)
+    p = laws.parameters(sc, LIMITS["y_min"], LIMITS["y_max"])
+    c = laws.controller_names().index(name)
+    v = maps.validate(np.array([c]), np.array([y0]), np.array([th0]), p, 15.0, 0.02)
+    assert v["lanes"] == 1
+    assert v["max_state_error"] < 1e-6 and v["max_extreme_error"] < 1e-6, v
+    assert v["max_settling_error"] < 1e-4, v
+
+
+def test_a_spent_step_budget_fails_the_run(params, monkeypatch):
+    from linetrack_analysis import defaults
+
+    monkeypatch.setitem(defaults.defaults, "direction.max_steps", 3)
+    r = maps.run_map(np.array([4]), np.array([0.2]), np.array([3.0]), params, 20.0, dt=0.02)
+    assert r.status[0] == "too_many_steps" and r.outcome[0] == "failed"
+    monkeypatch.setitem(defaults.defaults, "direction.max_steps", 10_000)
+    r = maps.run_map(np.array([4]), np.array([0.2]), np.array([3.0]), params, 20.0, dt=0.02)
+    assert r.status[0] == "ok" and r.outcome[0] == "converged"
 
 
 def test_a_longer_look_is_taken_where_a_run_is_not_settled(params):
     # ours mid-U-turn when a 4 s record ends: looked at again, and converged on the longer record
     r = maps.run_map(np.array([4]), np.array([0.2]), np.array([3.0]), params, 4.0, dt=0.02)
     assert r.horizon[0] > 4.0 and r.outcome[0] == "converged"
+
+
+def test_going_on_from_a_record_equals_one_longer_run(params):
+    """The longer looks go on from the saved state: the camera loop gives the same bytes as one
+    run over the whole record, the adaptive continuous loop the same within its tolerance."""
+    y0 = np.linspace(-0.9, 1.4, 20)
+    th0 = np.linspace(-3.0, 3.0, 20)
+    ctrl = np.arange(20) % 5
+    starts = np.stack([y0, th0], axis=1)
+    for mode, step, settings_ in (
+        ("continuous", 0.02, None),
+        ("sampled", 1 / 30, (30.0, 2, 0.004, 0.5, 7)),
+    ):
+        whole = maps._run(mode, ctrl, starts, np.arange(20), params, 12.0, step, settings_, None, 0)
+        carry = [np.zeros((20, w)) for w in maps._carry_shape(2 if settings_ else 0)]
+        carry[1] = carry[1].astype(np.int64)
+        half = maps._run(mode, ctrl, starts, np.arange(20), params, 6.0, step, settings_, carry, 0)
+        rest = maps._run(
+            mode,
+            ctrl,
+            starts,
+            np.arange(20),
+            params,
+            12.0,
+            step,
+            settings_,
+            carry,
+            180 if settings_ else 300,
+        )
+        ok = whole[1][:, 0] == maps.OK
+        assert ok.sum() >= 10 and not np.allclose(half[0][ok, :2], whole[0][ok, :2])
+        assert np.array_equal(whole[1][:, :3], rest[1][:, :3])
+        if settings_:
+            assert np.array_equal(whole[0], rest[0]) and np.array_equal(whole[2], rest[2])
+        else:
+            # the state, the last exit from the band, the extremes of y: located, within the
+            # tolerance; the peak |omega| is read at the stages, which depend on the steps
+            cols = [0, 1, 2, 4, 5]
+            assert np.allclose(whole[0][ok][:, cols], rest[0][ok][:, cols], rtol=1e-6, atol=1e-8)
+            assert np.allclose(whole[0][ok][:, 3], rest[0][ok][:, 3], rtol=1e-4)
+            assert np.allclose(whole[2][ok], rest[2][ok], rtol=1e-4, atol=1e-8)
 
 
 def test_the_camera_loop_does_not_depend_on_the_chunking(params, monkeypatch):

@@ -273,7 +273,9 @@ def test_a_scenario_without_an_image_or_speed_limit_is_refused(tmp_path, capsys)
 
 
 def test_going_on_from_a_record_equals_one_longer_run(setup):
-    """The longer looks go on from the saved state: the same bytes as one run over the whole record."""
+    """The longer looks go on from the saved state: the camera loop gives the same bytes as one
+    run over the whole record; the adaptive continuous loop the same within its tolerance (its
+    step ends at the first record's end where the one run's need not)."""
     _, rect, prm = setup
     p0, q0, th0 = _starts(rect, 24, 5)
     ctrl = np.arange(24) % 4
@@ -282,18 +284,22 @@ def test_going_on_from_a_record_equals_one_longer_run(setup):
         if kind == "continuous":
             whole = maps.run_continuous(ctrl, p0, q0, th0, prm, 8.0, 0.02)
             carry = maps._carry(24)
-            maps.run_continuous(ctrl, p0, q0, th0, prm, 4.0, 0.02, carry, 0)
+            half = maps.run_continuous(ctrl, p0, q0, th0, prm, 4.0, 0.02, carry, 0)
             rest = maps.run_continuous(ctrl, p0, q0, th0, prm, 8.0, 0.02, carry, 200)
         else:
             lanes = np.arange(24)
             whole = maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 8.0, settings_)
             carry = maps._carry(24, 2)
-            maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 4.0, settings_, carry, 0)
+            half = maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 4.0, settings_, carry, 0)
             rest = maps.run_sampled(ctrl, p0, q0, th0, lanes, prm, 8.0, settings_, carry, 120)
         ok = whole[1][:, 0] == maps.OK
-        assert np.array_equal(whole[0][ok], rest[0][ok]) and np.array_equal(
-            whole[1][ok], rest[1][ok]
-        )
+        assert ok.sum() >= 12 and not np.allclose(half[0][ok, :3], whole[0][ok, :3])
+        # status, reversals and memory (not the count of steps or frames of one call)
+        assert np.array_equal(whole[1][:, :3], rest[1][:, :3])
+        if kind == "camera":
+            assert np.array_equal(whole[0][ok], rest[0][ok])
+        else:
+            assert np.allclose(whole[0][ok], rest[0][ok], rtol=1e-6, atol=1e-8)
 
 
 def test_a_start_with_the_end_point_under_the_image_centre_is_not_validated(setup):

@@ -86,9 +86,11 @@ def test_the_map_codes_are_the_one_status_enumeration():
     assert dmaps.OK == emaps.OK == 0 and dmaps.NON_FINITE == emaps.NON_FINITE
 
 
-def test_the_engine_reruns_the_directed_line_and_carries_the_end_point():
-    assert not dmaps.KIND.carries and emaps.KIND.carries
-    assert emaps.KIND.carry_shape(2)[0] == 8 + 2 * 3
+def test_both_kinds_carry_their_lanes_to_a_longer_look():
+    assert dmaps.KIND.carries and emaps.KIND.carries
+    # the latency buffer is carried: one slot a frame of latency, and one
+    assert emaps.KIND.carry_shape(2)[0] == emaps.KIND.carry_shape(0)[0] + 2 * 2
+    assert dmaps.KIND.carry_shape(3)[0] == dmaps.KIND.carry_shape(0)[0] + 3
 
 
 def test_the_trajectory_of_the_engine_follows_the_law_exactly_once_per_step():

@@ -83,6 +83,23 @@ def test_quick_mode_is_read_only_where_the_studies_are_handed_out():
     ]
 
 
+def test_every_study_a_chapter_reads_is_handed_over_and_small_in_quick_mode(monkeypatch):
+    from linetrack_analysis.publish import results
+
+    assert set(results.STUDIES) <= set(results.STORED)
+    monkeypatch.delenv(results.QUICK_ENV, raising=False)
+    full = results.direction_scenario().direction
+    monkeypatch.setenv(results.QUICK_ENV, "1")
+    small = results.direction_scenario().direction
+    assert (small.n_y, small.n_theta) == (6, 12) and full.n_y * full.n_theta > 1000
+    assert (
+        results.endpoint_scenario().endpoint.n_u
+        == results.QUICK["endpoint.toml"]["endpoint"]["n_u"]
+    )
+    # the rest of the packaged file is kept
+    assert small.horizon == full.horizon and small.frame_rate == full.frame_rate
+
+
 def test_every_stored_chapter_is_current():
     # the stamp: the package, the inputs, the pins and the chapter's cells it was executed from
     stale = {p.name: stamps.stale_parts(_stored(p)) for p in publish.notebook_paths()}

@@ -4,12 +4,18 @@ Two compiled kernels run one lane per initial pose and controller, in
 parallel threads (``numba.prange``), with the laws of :mod:`.laws`:
 
 :func:`run_continuous`
-    the continuous loop (Eq. 10 with the law), classical RK4 at a fixed step.
-    The laws are bounded by the actuator limit and the filter is only
-    piecewise smooth, so an adaptive step buys little; the step is checked
-    against a tight DOP853 reference by :func:`validate` (scipy), as every
-    fast path of the toolkit is. The largest and smallest ``y`` are refined
-    between steps on the cubic Hermite interpolant of each step.
+    the continuous loop (Eq. 10 with the law): DOP853 with step-size control
+    (``direction.map_rtol``, ``.map_atol``; checked against scipy's DOP853 at
+    tighter tolerances by :func:`validate`, as every fast path of the toolkit
+    is), the law's memory (the safety filter's enforced barrier) taken at each
+    step's start. The laws are only piecewise smooth (the actuator limit, the
+    filter's switching); the error control shrinks the steps that straddle a
+    kink or a switch until they meet the tolerance. Events are located on the
+    step's 7th-order dense output: the extremes of ``y`` (where
+    ``dy/dt = s sin(theta)`` changes sign; the limit crossings), and where the
+    run enters the settling band or leaves it and comes back within a step.
+    The steps end on the tail's window boundaries, whose peaks include the
+    extremes inside each step (its cubic Hermite interpolant).
 :func:`run_sampled`
     the camera's loop: a frame every ``1/frame_rate``, two image points
     measured with Gaussian pixel noise (a counter-based generator keyed by
@@ -23,8 +29,9 @@ parallel threads (``numba.prange``), with the laws of :mod:`.laws`:
 Each lane records the window peaks of its tail (the amplitude
 ``max(|y| / band_y, |theta| / band_theta)``), classified by
 :func:`..numeric.outcome.classify_peaks_batch`; lanes whose fate is not
-settled are run again over a record twice as long, up to
-``outcome.max_look`` horizons; so are bounded runs still outside the band (a
+settled go on from where their record ended (each kernel carries the lane's
+whole state, the step size or the latency buffer included) to a record twice
+as long, whose tail is then the part just run, up to ``outcome.max_look`` horizons; so are bounded runs still outside the band (a
 run may be mid-manoeuvre when its first record ends) and runs that settle only
 inside the tail of their record, up to ``direction.bounded_max_look`` horizons
 (:func:`run_map`).
@@ -40,8 +47,11 @@ import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import dop853, rodas
 from ..numeric import maps as engine
+from ..numeric.batch import ROOT_ITERATIONS, ROOT_XTOL, SLOPE_SAFETY
 from ..numeric.counter_noise import normal
+from ..numeric.maps import SCAN, heading_peak, hermite_extremes
 from ..numeric.outcome import Outcome, classify_peaks_batch, unsettled_batch
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.status import MAP_CODES, Status
@@ -57,10 +67,18 @@ __all__ = [
 ]
 
 WINDOWS = 4
-#: a lane's status codes (:data:`..numeric.status.MAP_CODES`): the law undefined, a non-finite step
-OK, UNDEFINED, NON_FINITE = (
-    MAP_CODES.index(s) for s in (Status.OK, Status.LEFT_DOMAIN, Status.NON_FINITE)
+#: a lane's status codes (:data:`..numeric.status.MAP_CODES`): the law undefined, a non-finite
+#: step, the continuous loop's step budget (``direction.max_steps``) spent
+OK, UNDEFINED, NON_FINITE, TOO_MANY = (
+    MAP_CODES.index(s)
+    for s in (Status.OK, Status.LEFT_DOMAIN, Status.NON_FINITE, Status.TOO_MANY_STEPS)
 )
+#: A step of the continuous loop this short [s] whose stages still meet the law's undefined
+#: region (the paper's beyond ``|theta| = pi/2``): the run has left the law's domain (its
+#: stages lie within this time times the rates of the path).
+UNDEFINED_STEP = 1e-6
+#: The dense output's coefficients before a step has computed them.
+NO_DENSE = (0.0,) * 14
 
 
 def _kernels():
@@ -78,40 +96,6 @@ def _kernels_for(omega_of):
         return max(abs(yv) / band_y, abs(thw) / band_th)
 
     @numba.njit(**JIT_OPTIONS)
-    def hermite_extremes(ya, yb, ma, mb, lo, hi):
-        """Extremes of the cubic Hermite interpolant on [0, 1] (m = step * slope)."""
-        qa = 6.0 * ya + 3.0 * ma - 6.0 * yb + 3.0 * mb
-        qb = -6.0 * ya - 4.0 * ma + 6.0 * yb - 2.0 * mb
-        qc = ma
-        roots = np.empty(2)
-        nr = 0
-        if abs(qa) < 1e-300:
-            if abs(qb) > 1e-300:
-                roots[0] = -qc / qb
-                nr = 1
-        else:
-            disc = qb * qb - 4.0 * qa * qc
-            if disc >= 0.0:
-                sq = math.sqrt(disc)
-                roots[0] = (-qb - sq) / (2.0 * qa)
-                roots[1] = (-qb + sq) / (2.0 * qa)
-                nr = 2
-        for i in range(nr):
-            tau = roots[i]
-            if 0.0 < tau < 1.0:
-                t2 = tau * tau
-                t3 = t2 * tau
-                yv = (
-                    (2 * t3 - 3 * t2 + 1) * ya
-                    + (t3 - 2 * t2 + tau) * ma
-                    + (-2 * t3 + 3 * t2) * yb
-                    + (t3 - t2) * mb
-                )
-                lo = min(lo, yv)
-                hi = max(hi, yv)
-        return lo, hi
-
-    @numba.njit(**JIT_OPTIONS)
     def record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen):
         """After a step to time t: the last time outside the band, and the tail's window peaks."""
         a = amplitude(yv, th, band_y, band_th)
@@ -123,7 +107,7 @@ def _kernels_for(omega_of):
         return last_out
 
     @numba.njit(**JIT_OPTIONS)
-    def store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big):
+    def store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big, steps):
         out_f[k, 0] = yv
         out_f[k, 1] = th
         out_f[k, 2] = last_out
@@ -133,58 +117,212 @@ def _kernels_for(omega_of):
         out_i[k, 0] = status
         out_i[k, 1] = flips
         out_i[k, 2] = big
+        out_i[k, 3] = steps
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
-    def continuous(ctrl, y0, th0, p, horizon, dt, band_y, band_th, out_f, out_i, peaks):
-        n = y0.shape[0]
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def rhs(yv, th, c, p, mem):
+        """Eq. (10) with the law, its memory held (NaN where the law is undefined)."""
+        w, ok, _ = omega_of(c, yv, th, p, mem)
+        if not ok:
+            return math.nan, math.nan
+        return p[0] * math.sin(th), w
+
+    dstep, dcoef = dop853.make_dop853_step(rhs, "c, p, mem")
+
+    @numba.njit(**JIT_OPTIONS)
+    def at(x, ya, yb, F):
+        """The step's dense output at the fraction x."""
+        za = dop853.dense(x, ya, F[0], F[1], F[2], F[3], F[4], F[5], F[6])
+        zb = dop853.dense(x, yb, F[7], F[8], F[9], F[10], F[11], F[12], F[13])
+        return za, zb
+
+    @numba.njit(**JIT_OPTIONS)
+    def probe(x, ya, yb, F, which, s, band_y, band_th):
+        """0: the rate of y (an extremum of y); 1: the amplitude less 1 (the band's edge)."""
+        za, zb = at(x, ya, yb, F)
+        if which == 0:
+            return s * math.sin(zb), za, zb
+        return amplitude(za, zb, band_y, band_th) - 1.0, za, zb
+
+    @numba.njit(**JIT_OPTIONS)
+    def root(ya, yb, F, which, lo, glo, hi, ghi, s, band_y, band_th):
+        """A zero of :func:`probe` in [lo, hi] (glo nonzero, ghi of the other sign or zero):
+        Illinois regula falsi on the dense output. Returns the fraction and the state there."""
+        x, za, zb = hi, 0.0, 0.0
+        side = 0
+        for _ in range(ROOT_ITERATIONS):
+            x = (lo * ghi - hi * glo) / (ghi - glo)
+            if not lo < x < hi:
+                x = 0.5 * (lo + hi)
+            g, za, zb = probe(x, ya, yb, F, which, s, band_y, band_th)
+            if g * glo > 0:
+                lo, glo = x, g
+                if side == 1:
+                    ghi *= 0.5
+                side = 1
+            elif g == 0.0:
+                break
+            else:
+                hi, ghi = x, g
+                if side == -1:
+                    glo *= 0.5
+                side = -1
+            if hi - lo <= ROOT_XTOL:
+                break
+        return x, za, zb
+
+    @numba.njit(**JIT_OPTIONS)
+    def lane_continuous(
+        k, ctrl, y0, th0, p, horizon, t0, rtol, atol, max_steps, band_y, band_th, out_f, out_i,
+        peaks, carry_f, carry_i,
+    ):  # fmt: skip
+        """One lane of the continuous loop: DOP853 with its events located (see the module)."""
         s = p[0]
-        nsteps = int(horizon / dt + 0.5)
-        tail0 = horizon * 0.5
-        wlen = tail0 / peaks.shape[1]
-        for k in numba.prange(n):
-            yv = y0[k]
-            th = th0[k]
-            c = ctrl[k]
-            status = 0
+        nw = peaks.shape[1]
+        tail0 = horizon * 0.5  # a longer record's tail lies in its continuation (t0 = tail0)
+        wlen = tail0 / nw
+        c = ctrl[k]
+        if t0 == 0.0:
+            ya = y0[k]
+            yb = th0[k]
+            status = OK
             mem = 0
-            last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
+            last_out = -1.0 if amplitude(ya, yb, band_y, band_th) <= 1.0 else 0.0
             w_peak = 0.0
-            lo = yv
-            hi = yv
-            for j in range(peaks.shape[1]):
-                peaks[k, j] = 0.0
-            for i in range(nsteps):
-                w1, ok1, mem_new = omega_of(c, yv, th, p, mem)
-                d1 = s * math.sin(th)
-                w2, ok2, _ = omega_of(c, yv + 0.5 * dt * d1, th + 0.5 * dt * w1, p, mem_new)
-                d2 = s * math.sin(th + 0.5 * dt * w1)
-                w3, ok3, _ = omega_of(c, yv + 0.5 * dt * d2, th + 0.5 * dt * w2, p, mem_new)
-                d3 = s * math.sin(th + 0.5 * dt * w2)
-                w4, ok4, _ = omega_of(c, yv + dt * d3, th + dt * w3, p, mem_new)
-                mem = mem_new
-                d4 = s * math.sin(th + dt * w3)
-                if not (ok1 and ok2 and ok3 and ok4):
+            lo = ya
+            hi = ya
+            w1, ok, _ = omega_of(c, ya, yb, p, mem)
+            hstep = rodas.initial_step(ya, yb, s * math.sin(yb), w1, rtol, atol, horizon)
+            rejected = False
+        else:  # go on from where the last record ended, the step size included
+            ya, yb, last_out = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
+            w_peak, lo, hi = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
+            hstep, rejected = carry_f[k, 6], carry_f[k, 7] > 0.5
+            mem, status = carry_i[k, 0], carry_i[k, 1]
+        a_prev = amplitude(ya, yb, band_y, band_th)
+        for j in range(nw):
+            peaks[k, j] = 0.0
+        t = t0
+        j_next = 0  # the next stop: the tail's window boundaries, then the horizon
+        while j_next < nw and tail0 + j_next * wlen <= t:
+            j_next += 1
+        nsteps = 0
+        while status == OK and t < horizon:
+            if nsteps >= max_steps:
+                status = TOO_MANY
+                break
+            w1, ok, mem_try = omega_of(c, ya, yb, p, mem)  # the law may switch here
+            if not ok:
+                status = UNDEFINED
+                break
+            fa = s * math.sin(yb)
+            stop = horizon if j_next >= nw else tail0 + j_next * wlen
+            hcur = min(hstep, stop - t)
+            to_stop = hcur == stop - t
+            na, nb, nfa, nfb, e5a, e5b, e3a, e3b, Ka, Kb = dstep(
+                ya, yb, fa, w1, hcur, c, p, mem_try
+            )
+            err = dop853.error_norm(e5a, e5b, e3a, e3b, ya, yb, na, nb, hcur, rtol, atol)
+            if not (math.isfinite(err) and math.isfinite(na) and math.isfinite(nb)):
+                # a stage where the law is undefined: close in on where it stops being defined
+                hstep = rodas.NONFINITE_SHRINK * hcur
+                rejected = True
+                if hstep < UNDEFINED_STEP:
                     status = UNDEFINED
                     break
-                y_new = yv + dt / 6.0 * (d1 + 2 * d2 + 2 * d3 + d4)
-                th_new = th + dt / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4)
-                if not (math.isfinite(y_new) and math.isfinite(th_new)):
-                    status = NON_FINITE
-                    break
-                w_peak = max(w_peak, abs(w1), abs(w2), abs(w3), abs(w4))
-                ma = dt * d1
-                mb = dt * s * math.sin(th_new)
-                lo, hi = hermite_extremes(yv, y_new, ma, mb, min(lo, y_new), max(hi, y_new))
-                yv = y_new
-                th = th_new
-                t = (i + 1) * dt
-                last_out = record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen)
-            store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, 0, 0)
+                continue
+            if err > 1.0:
+                hstep = hcur * dop853.rejected_step_ratio(err)
+                rejected = True
+                continue
+            nsteps += 1
+            mem = mem_try
+            t_new = stop if to_stop else t + hcur
+            if to_stop:
+                j_next += 1
+            w_peak = max(w_peak, max(Kb), -min(Kb))
+            have_F = False
+            F = NO_DENSE
+            # an extremum of y inside the step (y' = s sin(theta) changes sign among the
+            # stages) that may beat the extremes so far: located on the dense output
+            lo = min(lo, na)
+            hi = max(hi, na)
+            if min(Ka) < 0.0 < max(Ka) and (
+                dop853.rise_bound(ya, na, Ka, hcur, True, SLOPE_SAFETY) > hi
+                or -dop853.rise_bound(ya, na, Ka, hcur, False, SLOPE_SAFETY) < lo
+            ):
+                F = dcoef(ya, yb, na, nb, hcur, Ka, Kb, c, p, mem)
+                have_F = True
+                x0, g0 = 0.0, fa
+                for q in range(1, SCAN + 1):
+                    x1 = q / SCAN
+                    g1 = nfa if q == SCAN else probe(x1, ya, yb, F, 0, s, band_y, band_th)[0]
+                    if g0 != 0.0 and g0 * g1 <= 0.0:
+                        _, ze, _ = root(ya, yb, F, 0, x0, g0, x1, g1, s, band_y, band_th)
+                        lo = min(lo, ze)
+                        hi = max(hi, ze)
+                    x0, g0 = x1, g1
+            # the step's extremes of y and theta on its cubic Hermite interpolant: a screen for
+            # excursions out of the band inside it, and the tail's window peaks
+            ylo, yhi = hermite_extremes(ya, na, hcur * fa, hcur * nfa, min(ya, na), max(ya, na))
+            tlo, thi = hermite_extremes(yb, nb, hcur * w1, hcur * nfb, min(yb, nb), max(yb, nb))
+            a_in = max(max(-ylo, yhi) / band_y, heading_peak(tlo, thi) / band_th)
+            # the band: the last time outside it, located on the dense output where the step
+            # enters it or leaves it and comes back
+            a_new = amplitude(na, nb, band_y, band_th)
+            if a_new > 1.0:
+                last_out = t_new
+            elif a_prev > 1.0 or a_in > 1.0:
+                if not have_F:
+                    F = dcoef(ya, yb, na, nb, hcur, Ka, Kb, c, p, mem)
+                    have_F = True
+                x0, g0 = 0.0, a_prev - 1.0  # the last sub-interval that leaves the band ...
+                xo, go, xi, gi = -1.0, 0.0, 1.0, 0.0
+                for q in range(1, SCAN + 1):
+                    x1 = q / SCAN
+                    g1 = (
+                        a_new - 1.0 if q == SCAN else probe(x1, ya, yb, F, 1, s, band_y, band_th)[0]
+                    )
+                    if g0 > 0.0 and g1 <= 0.0:
+                        xo, go, xi, gi = x0, g0, x1, g1
+                    x0, g0 = x1, g1
+                if xo >= 0.0:  # ... and where it enters it again
+                    xr = root(ya, yb, F, 1, xo, go, xi, gi, s, band_y, band_th)[0]
+                    last_out = t + xr * hcur
+            # the tail's window peaks (steps end on the windows' boundaries)
+            if t >= tail0:
+                j = min(nw - 1, int((0.5 * (t + t_new) - tail0) / wlen))
+                peaks[k, j] = max(peaks[k, j], a_in)
+            a_prev = a_new
+            ya = na
+            yb = nb
+            t = t_new
+            ratio = dop853.accepted_step_ratio(err)
+            hstep = hcur * (min(1.0, ratio) if rejected else ratio)
+            rejected = False
+        if status == OK and not (math.isfinite(ya) and math.isfinite(yb)):
+            status = NON_FINITE
+        store(out_f, out_i, k, ya, yb, last_out, w_peak, lo, hi, status, 0, 0, nsteps)
+        carry_f[k, 0], carry_f[k, 1], carry_f[k, 2] = ya, yb, last_out
+        carry_f[k, 3], carry_f[k, 4], carry_f[k, 5] = w_peak, lo, hi
+        carry_f[k, 6], carry_f[k, 7] = hstep, 1.0 if rejected else 0.0
+        carry_i[k, 0], carry_i[k, 1] = mem, status
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def continuous(
+        ctrl, y0, th0, p, horizon, t0, rtol, atol, max_steps, band_y, band_th, out_f, out_i,
+        peaks, carry_f, carry_i,
+    ):  # fmt: skip
+        for k in numba.prange(y0.shape[0]):
+            lane_continuous(
+                k, ctrl, y0, th0, p, horizon, t0, rtol, atol, max_steps, band_y, band_th,
+                out_f, out_i, peaks, carry_f, carry_i,
+            )  # fmt: skip
 
     @numba.njit(parallel=True, **JIT_OPTIONS)
     def sampled(
         ctrl, y0, th0, lane_id, p, horizon, period, latency, noise, spacing, seed,
-        band_y, band_th, out_f, out_i, peaks,
+        band_y, band_th, out_f, out_i, peaks, carry_f, carry_i, start,
     ):  # fmt: skip
         n = y0.shape[0]
         s = p[0]
@@ -194,23 +332,32 @@ def _kernels_for(omega_of):
         tail0 = horizon * 0.5
         wlen = tail0 / peaks.shape[1]
         for k in numba.prange(n):
-            yv = y0[k]
-            th = th0[k]
             c = ctrl[k]
-            status = 0
-            last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
-            w_peak = 0.0
-            lo = yv
-            hi = yv
-            flips = 0
-            big = 0
-            prev = 0.0
             buf = np.zeros(latency + 1)
-            th_est = 0.0
-            mem = 0
+            if start == 0:
+                yv = y0[k]
+                th = th0[k]
+                status = 0
+                last_out = -1.0 if amplitude(yv, th, band_y, band_th) <= 1.0 else 0.0
+                w_peak = 0.0
+                lo = yv
+                hi = yv
+                flips = 0
+                big = 0
+                prev = 0.0
+                th_est = 0.0
+                mem = 0
+            else:  # go on from where the last record ended, the latency buffer included
+                yv, th, last_out = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
+                w_peak, lo, hi = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
+                prev, th_est = carry_f[k, 6], carry_f[k, 7]
+                for j in range(latency + 1):
+                    buf[j] = carry_f[k, 8 + j]
+                mem, status = carry_i[k, 0], carry_i[k, 1]
+                flips, big = carry_i[k, 2], carry_i[k, 3]
             for j in range(peaks.shape[1]):
                 peaks[k, j] = 0.0
-            for i in range(nframes):
+            for i in range(start if status == 0 else nframes, nframes):
                 u1, v1, u2, v2 = points(spacing, yv, th, f, hh)
                 if noise > 0.0:
                     u1 += noise * normal(seed, lane_id[k], i, 0)
@@ -260,7 +407,14 @@ def _kernels_for(omega_of):
                 th = th_new
                 t = (i + 1) * period
                 last_out = record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen)
-            store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big)
+            store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big, nframes)
+            carry_f[k, 0], carry_f[k, 1], carry_f[k, 2] = yv, th, last_out
+            carry_f[k, 3], carry_f[k, 4], carry_f[k, 5] = w_peak, lo, hi
+            carry_f[k, 6], carry_f[k, 7] = prev, th_est
+            for j in range(latency + 1):
+                carry_f[k, 8 + j] = buf[j]
+            carry_i[k, 0], carry_i[k, 1] = mem, status
+            carry_i[k, 2], carry_i[k, 3] = flips, big
 
     return continuous, sampled
 
@@ -270,26 +424,42 @@ def _bands(p: np.ndarray) -> tuple[float, float]:
     return frac * min(-p[2], p[3]), math.radians(get_default("direction.settle_heading_deg"))
 
 
+def _carry_shape(latency: int) -> tuple[int, int]:
+    return 8 + latency + 1, 4
+
+
 def _run(mode, ctrl, starts, lane_id, p, horizon, step, sampled, carry, start):
-    """One chunk of lanes on one kernel call: the engine's entry (:class:`..numeric.maps.MapKind`)."""
+    """One chunk of lanes on one kernel call: the engine's entry (:class:`..numeric.maps.MapKind`).
+
+    ``carry`` is each lane's whole state at the end of the last record (``start`` its length in
+    units of ``step``), gone on from; None runs from the starts.
+    """
     continuous, sampled_kernel = _kernels()
     n = len(ctrl)
-    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 3), dtype=np.int64)
+    out_f, out_i = np.zeros((n, 6)), np.zeros((n, 4), dtype=np.int64)
     peaks = np.zeros((n, WINDOWS))
     band_y, band_th = _bands(p)
     y0 = np.ascontiguousarray(starts[:, 0], dtype=float)
     th0 = np.ascontiguousarray(starts[:, 1], dtype=float)
     ctrl = np.ascontiguousarray(ctrl, dtype=np.int64)
+    latency = 0 if mode == "continuous" else int(sampled[1])
+    if carry is None:
+        wf, wi = _carry_shape(latency)
+        carry = (np.zeros((n, wf)), np.zeros((n, wi), dtype=np.int64))
+        start = 0
+    cf, ci = carry
     if mode == "continuous":
         continuous(
-            ctrl, y0, th0, p, float(horizon), float(step), band_y, band_th, out_f, out_i, peaks
-        )
+            ctrl, y0, th0, p, float(horizon), int(start) * float(step),
+            float(get_default("direction.map_rtol")), float(get_default("direction.map_atol")),
+            int(get_default("direction.max_steps")), band_y, band_th, out_f, out_i, peaks, cf, ci,
+        )  # fmt: skip
     else:
         frame_rate, latency, noise, spacing, seed = sampled
         sampled_kernel(
             ctrl, y0, th0, np.ascontiguousarray(lane_id, dtype=np.int64), p, float(horizon),
             1.0 / float(frame_rate), int(latency), float(noise), float(spacing), int(seed),
-            band_y, band_th, out_f, out_i, peaks,
+            band_y, band_th, out_f, out_i, peaks, cf, ci, int(start),
         )  # fmt: skip
     return out_f, out_i, peaks
 
@@ -298,7 +468,8 @@ def _classify(out_i, peaks, look):
     centres = (look[:, None] * 0.5) * (1.0 + (np.arange(WINDOWS) + 0.5) / WINDOWS)
     outcome, rate = classify_peaks_batch(centres, peaks, 1.0, linear_stable=True)
     outcome = np.where(out_i[:, 0] == UNDEFINED, Outcome.LEFT_DOMAIN.value, outcome)
-    outcome = np.where(out_i[:, 0] == NON_FINITE, Outcome.FAILED.value, outcome).astype(object)
+    failed = (out_i[:, 0] == NON_FINITE) | (out_i[:, 0] == TOO_MANY)
+    outcome = np.where(failed, Outcome.FAILED.value, outcome).astype(object)
     return outcome, rate
 
 
@@ -322,17 +493,17 @@ KIND = engine.MapKind(
     path=f"{__name__}:KIND",
     table="direction",
     n_float=6,
-    n_int=3,
+    n_int=4,
     n_peaks=WINDOWS,
-    carries=False,
-    carry_shape=lambda latency: (0, 0),
+    carries=True,
+    carry_shape=_carry_shape,
     run=_run,
     judge=_judge,
 )
 
 
 def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
-    """Run the continuous loops (Eq. 10 with each law) from the given poses (RK4).
+    """Run the continuous loops (Eq. 10 with each law) from the given poses (DOP853, events located).
 
     Parameters
     ----------
@@ -342,15 +513,18 @@ def run_continuous(ctrl, y0, th0, p, horizon: float, dt: float):
         ``(n,)`` initial offsets and headings.
     p : numpy.ndarray
         The parameters (:func:`.laws.parameters`).
-    horizon, dt : float
-        Length of the record and the step [s].
+    horizon : float
+        Length of the record [s].
+    dt : float
+        Unused by the adaptive kernel (the engine's step argument).
 
     Returns
     -------
     tuple of numpy.ndarray
         ``(floats, ints, peaks)``: per lane final ``y``, ``theta``, the last
         time outside the band (-1: never), peak ``|omega|``, least and
-        largest ``y``; status, and (0, 0) sign changes (all, large); the tail's window peaks.
+        largest ``y``; status, (0, 0) sign changes (all, large) and the accepted
+        steps; the tail's window peaks.
     """
     starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
     return _run("continuous", ctrl, starts, None, p, horizon, dt, None, None, 0)
@@ -379,7 +553,8 @@ def run_sampled(ctrl, y0, th0, lane_id, p, horizon: float, settings):
     tuple of numpy.ndarray
         As :func:`run_continuous`; the second and third integer columns count
         the sign changes of ``omega`` near the reversed heading: all, and those
-        between inputs of at least 10 % of ``omega_max`` on both sides.
+        between inputs of at least 10 % of ``omega_max`` on both sides; the
+        fourth the frames.
     """
     starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
     return _run("sampled", ctrl, starts, lane_id, p, horizon, None, settings, None, 0)
@@ -447,7 +622,7 @@ def run_map(
     horizon : float
         The first record's length [s].
     dt : float, optional
-        RK4 step of the continuous loop.
+        The engine's step argument (the continuous kernel steps adaptively).
     sampled : tuple, optional
         ``(frame_rate, latency_frames, noise, spacing, seed)``: run the camera's loop instead.
     pose_id : numpy.ndarray, optional
@@ -492,11 +667,13 @@ def run_map(
 
 
 def _reference(c, start, row, rtol, atol, *, p, horizon):
-    """One lane by DOP853 with the extremes of ``y`` located as events; its errors against ``row``."""
+    """One lane by scipy's DOP853 with the extremes of ``y`` and the band's edge located as
+    events; its errors against the kernel's ``row``."""
     from scipy.integrate import solve_ivp
 
     fn = laws.kernel()
     s = p[0]
+    band_y, band_th = _bands(p)
     mem = [0]
 
     def rhs(_t, q):
@@ -506,20 +683,32 @@ def _reference(c, start, row, rtol, atol, *, p, horizon):
     def parallel(_t, q):  # y' = s sin(theta) = 0: the extremes of y, located exactly
         return math.sin(q[1])
 
+    def edge(_t, q):  # the band's edge: the amplitude is 1
+        thw = math.atan2(math.sin(q[1]), math.cos(q[1]))
+        return max(abs(q[0]) / band_y, abs(thw) / band_th) - 1.0
+
     sol = solve_ivp(
         rhs, (0.0, horizon), list(start), method="DOP853", rtol=rtol, atol=atol,
-        events=parallel,
+        events=(parallel, edge),
     )  # fmt: skip
     ev = np.asarray(sol.y_events[0]).reshape(-1, 2)
     yy = np.concatenate([[start[0], sol.y[0, -1]], ev[:, 0]])
+    # the last time outside the band, as the kernel records it (-1: never outside)
+    if edge(0.0, sol.y[:, -1]) > 0.0:
+        last_out = float(sol.t[-1])
+    elif len(sol.t_events[1]):
+        last_out = float(sol.t_events[1][-1])
+    else:
+        last_out = -1.0 if edge(0.0, start) <= 0.0 else 0.0
     return {
         "max_state_error": max(abs(sol.y[0, -1] - row[0]), abs(sol.y[1, -1] - row[1])),
         "max_extreme_error": max(abs(yy.min() - row[4]), abs(yy.max() - row[5])),
+        "max_settling_error": abs(last_out - row[2]),
     }
 
 
 def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
-    """The RK4 kernel against a tight DOP853 reference (scipy) on sample lanes (Eq. 10).
+    """The continuous kernel against a tighter DOP853 reference (scipy) on sample lanes (Eq. 10).
 
     Parameters
     ----------
@@ -527,21 +716,26 @@ def validate(ctrl, y0, th0, p, horizon: float, dt: float) -> dict[str, float]:
         ``(n,)`` sample lanes.
     p : numpy.ndarray
         The parameters.
-    horizon, dt : float
-        Record and RK4 step [s].
+    horizon : float
+        Record [s].
+    dt : float
+        Passed to the engine; the continuous kernel steps adaptively.
 
     Returns
     -------
     dict
         ``max_state_error`` (final ``y`` [m] and ``theta`` [rad]),
-        ``max_extreme_error`` (the extremes of ``y`` [m]), ``lanes``, and the
-        reference's tolerances.
+        ``max_extreme_error`` (the extremes of ``y`` [m]), ``max_settling_error`` (the
+        last time outside the band [s]), ``lanes``, the reference's tolerances and the
+        kernel's (``map_rtol``, ``map_atol``).
     """
     reference = partial(_reference, p=p, horizon=horizon)
     starts = np.stack([np.asarray(y0, dtype=float), np.asarray(th0, dtype=float)], axis=1)
-    return engine.validate_lanes(
-        KIND, ctrl, starts, p, horizon, dt, reference, ("max_state_error", "max_extreme_error")
-    )
+    errors = ("max_state_error", "max_extreme_error", "max_settling_error")
+    out = engine.validate_lanes(KIND, ctrl, starts, p, horizon, dt, reference, errors)
+    out["map_rtol"] = float(get_default("direction.map_rtol"))
+    out["map_atol"] = float(get_default("direction.map_atol"))
+    return out
 
 
 def trajectory(ctrl: int, y0: float, th0: float, p: np.ndarray, horizon: float, dt: float):

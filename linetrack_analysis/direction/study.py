@@ -168,7 +168,7 @@ class DirectionStudy(Record):
     noise : dict
         The noisy loop's settings and ours' margin there.
     validation : dict
-        The RK4 maps against DOP853.
+        The maps' DOP853 kernel against scipy's DOP853 at tighter tolerances.
     reference : dict
         The minimum-time reference on a sample: poses, feasible, and ours'
         settling time over the least time (median, worst).
@@ -430,7 +430,7 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
     cont = maps.run_map(ctrl, y0, th0, p, dr.horizon, dt=dr.dt, progress=tick, client=client)
     t_cont = time.perf_counter() - t0
     feas_all = np.tile(feas, n_ctrl)
-    # validation of the RK4 maps on sample lanes
+    # validation of the maps' kernel on sample lanes
     rng = np.random.default_rng(dr.seed)
     k = int(get_default("direction.validate"))
     validation: dict = {"violation_tol": tol, "controllers": {}}

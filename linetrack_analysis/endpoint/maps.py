@@ -6,9 +6,16 @@ parallel threads (``numba.prange``), on the image features ``(p, q, phi)``
 ``q' = omega p``, ``phi' = omega``) with the laws of :mod:`.laws`:
 
 :func:`run_continuous`
-    the continuous loop, classical RK4 at a fixed step, the lane's memory
-    (direction, mode) updated at the start of each step; checked against a
-    tight DOP853 reference by :func:`validate`.
+    the continuous loop, DOP853 with step-size control (``endpoint.map_rtol``,
+    ``.map_atol``) on the features and the path length; checked against
+    scipy's DOP853 at tighter tolerances by :func:`validate`. The lane's memory
+    (direction, mode) is taken at each step's start; where the law, asked at
+    the step's end, would change it (ours reaching the park radius), the switch
+    is bisected on the step's 7th-order dense output and the step cut there.
+    Events are located on the dense output: the least margin of E in the
+    image (at the extremes of ``p`` and ``q``, golden-section search), where E
+    leaves it, and where the run parks or leaves the parked set and comes back
+    within a step.
 :func:`run_sampled`
     the camera's loop: a frame every ``1/frame_rate``; the end point and a
     line point ``line_length`` behind it measured with Gaussian pixel noise
@@ -33,8 +40,11 @@ import numba
 import numpy as np
 
 from ..defaults import get_default
+from ..numeric import dop853, rodas
 from ..numeric import maps as engine
+from ..numeric.batch import ROOT_ITERATIONS, ROOT_XTOL, SLOPE_SAFETY
 from ..numeric.counter_noise import normal
+from ..numeric.maps import SCAN, heading_peak, hermite_extremes
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.status import MAP_CODES, Status
 from . import laws
@@ -42,10 +52,16 @@ from . import laws
 __all__ = ["MapResult", "run_continuous", "run_map", "run_sampled", "trajectory", "validate"]
 
 #: a lane's status codes (:data:`..numeric.status.MAP_CODES`): E left the image, a non-finite step
-OK, LOST, NON_FINITE = (
-    MAP_CODES.index(s) for s in (Status.OK, Status.LOST_LINE, Status.NON_FINITE)
+OK, LOST, NON_FINITE, TOO_MANY = (
+    MAP_CODES.index(s)
+    for s in (Status.OK, Status.LOST_LINE, Status.NON_FINITE, Status.TOO_MANY_STEPS)
 )
-_NF, _NI = 9, 3
+_NF, _NI = 9, 4
+#: The dense output's coefficients (four components) before a step has computed them.
+NO_DENSE = (0.0,) * 28
+#: Golden-section iterations for the least margin inside a step (the bracket shrinks to
+#: ``ROOT_XTOL`` of the step first).
+GOLDEN_ITERATIONS = 60
 
 
 def _kernels():
@@ -68,7 +84,9 @@ def _kernels_for(inputs):
         )
 
     @numba.njit(**JIT_OPTIONS)
-    def store(out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem):
+    def store(
+        out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem, steps
+    ):
         out_f[k, 0] = pp
         out_f[k, 1] = qq
         out_f[k, 2] = th
@@ -80,6 +98,7 @@ def _kernels_for(inputs):
         out_i[k, 0] = status
         out_i[k, 1] = rev
         out_i[k, 2] = mem
+        out_i[k, 3] = steps
 
     @numba.njit(**JIT_OPTIONS)
     def keep(
@@ -108,69 +127,290 @@ def _kernels_for(inputs):
             last_sign = sg
         return last_sign, rev
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
-    def continuous(
-        ctrl, p0, q0, th0, prm, horizon, dt, park_e, park_th, fov_tol, out_f, out_i,
-        carry_f, carry_i, start,
+    @numba.njit(**JIT_OPTIONS)
+    def park_amplitude(pp, qq, th, park_e, park_th):
+        """Below 1 exactly where the run is parked (:func:`parked`)."""
+        return max(
+            math.hypot(pp, qq) / park_e, abs(math.atan2(math.sin(th), math.cos(th))) / park_th
+        )
+
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def rhs(pp, qq, th, _path, ctrl, prm, mem):
+        """Eq. (10) in the features with the law, its memory held, and the path's rate |s|."""
+        s_, w_, _ = inputs(ctrl, pp, qq, th, prm, mem, False)
+        return -s_ - w_ * qq, w_ * pp, w_, abs(s_)
+
+    dstep, dcoef = dop853.make_dop853_step(rhs, "ctrl, prm, mem", "abcd")
+
+    @numba.njit(**JIT_OPTIONS)
+    def at(x, ya, yb, yc, yd, F):
+        """The step's dense output at the fraction x."""
+        return (
+            dop853.dense(x, ya, F[0], F[1], F[2], F[3], F[4], F[5], F[6]),
+            dop853.dense(x, yb, F[7], F[8], F[9], F[10], F[11], F[12], F[13]),
+            dop853.dense(x, yc, F[14], F[15], F[16], F[17], F[18], F[19], F[20]),
+            dop853.dense(x, yd, F[21], F[22], F[23], F[24], F[25], F[26], F[27]),
+        )
+
+    @numba.njit(**JIT_OPTIONS)
+    def probe(x, ya, yb, yc, F, which, prm, park_e, park_th, fov_tol):
+        """0..3: p, -p, q, -q; 4: the margin plus fov_tol; 5: the park amplitude less 1."""
+        za, zb, zc, _ = at(x, ya, yb, yc, 0.0, F)
+        if which == 0:
+            return za
+        if which == 1:
+            return -za
+        if which == 2:
+            return zb
+        if which == 3:
+            return -zb
+        if which == 4:
+            return margin(za, zb, prm) + fov_tol
+        return park_amplitude(za, zb, zc, park_e, park_th) - 1.0
+
+    @numba.njit(**JIT_OPTIONS)
+    def root(ya, yb, yc, F, which, lo, glo, hi, ghi, prm, park_e, park_th, fov_tol):
+        """A zero of :func:`probe` in [lo, hi] (glo nonzero, ghi of the other sign or zero):
+        Illinois regula falsi on the dense output."""
+        x = hi
+        side = 0
+        for _ in range(ROOT_ITERATIONS):
+            x = (lo * ghi - hi * glo) / (ghi - glo)
+            if not lo < x < hi:
+                x = 0.5 * (lo + hi)
+            g = probe(x, ya, yb, yc, F, which, prm, park_e, park_th, fov_tol)
+            if g * glo > 0:
+                lo, glo = x, g
+                if side == 1:
+                    ghi *= 0.5
+                side = 1
+            elif g == 0.0:
+                break
+            else:
+                hi, ghi = x, g
+                if side == -1:
+                    glo *= 0.5
+                side = -1
+            if hi - lo <= ROOT_XTOL:
+                break
+        return x
+
+    @numba.njit(**JIT_OPTIONS)
+    def least(ya, yb, yc, F, which, lo, hi, prm):
+        """The least of :func:`probe` (0..3) on [lo, hi] by golden-section search, and where."""
+        g = 0.5 * (math.sqrt(5.0) - 1.0)
+        a, b = lo, hi
+        x1, x2 = b - g * (b - a), a + g * (b - a)
+        f1 = probe(x1, ya, yb, yc, F, which, prm, 1.0, 1.0, 0.0)
+        f2 = probe(x2, ya, yb, yc, F, which, prm, 1.0, 1.0, 0.0)
+        for _ in range(GOLDEN_ITERATIONS):
+            if f1 < f2:
+                b, x2, f2 = x2, x1, f1
+                x1 = b - g * (b - a)
+                f1 = probe(x1, ya, yb, yc, F, which, prm, 1.0, 1.0, 0.0)
+            else:
+                a, x1, f1 = x1, x2, f2
+                x2 = a + g * (b - a)
+                f2 = probe(x2, ya, yb, yc, F, which, prm, 1.0, 1.0, 0.0)
+            if b - a <= ROOT_XTOL:
+                break
+        return (f1, x1) if f1 < f2 else (f2, x2)
+
+    @numba.njit(**JIT_OPTIONS)
+    def lane_continuous(
+        k, ctrl, p0, q0, th0, prm, horizon, t0, rtol, atol, max_steps, park_e, park_th, fov_tol,
+        out_f, out_i, carry_f, carry_i,
     ):  # fmt: skip
-        n = p0.shape[0]
-        nsteps = int(horizon / dt + 0.5)
+        """One lane of the continuous loop: DOP853 with its events located (see the module)."""
+        c = ctrl[k]
         thr = 0.01 * prm[0]
-        for k in numba.prange(n):
-            c = ctrl[k]
-            if start == 0:
-                pp, qq, th = p0[k], q0[k], th0[k]
-                mem = 0
-                status = OK
-                last_out = -1.0 if parked(pp, qq, th, park_e, park_th) else 0.0
-                peak_s = peak_w = path = 0.0
-                low = margin(pp, qq, prm)
-                last_sign = 0
-                rev = 0
-            else:  # go on from where the last record ended
-                pp, qq, th = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
-                last_out, peak_s, peak_w = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
-                path, low = carry_f[k, 6], carry_f[k, 7]
-                mem, status = carry_i[k, 0], carry_i[k, 1]
-                last_sign, rev = carry_i[k, 2], carry_i[k, 3]
-            for i in range(start, nsteps):
-                s1, w1, mem = inputs(c, pp, qq, th, prm, mem, True)
-                a1, b1 = -s1 - w1 * qq, w1 * pp
-                s2, w2, _ = inputs(
-                    c, pp + 0.5 * dt * a1, qq + 0.5 * dt * b1, th + 0.5 * dt * w1, prm, mem, False
-                )
-                a2, b2 = -s2 - w2 * (qq + 0.5 * dt * b1), w2 * (pp + 0.5 * dt * a1)
-                s3, w3, _ = inputs(
-                    c, pp + 0.5 * dt * a2, qq + 0.5 * dt * b2, th + 0.5 * dt * w2, prm, mem, False
-                )
-                a3, b3 = -s3 - w3 * (qq + 0.5 * dt * b2), w3 * (pp + 0.5 * dt * a2)
-                s4, w4, _ = inputs(c, pp + dt * a3, qq + dt * b3, th + dt * w3, prm, mem, False)
-                a4, b4 = -s4 - w4 * (qq + dt * b3), w4 * (pp + dt * a3)
-                pp_n = pp + dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-                qq_n = qq + dt / 6.0 * (b1 + 2 * b2 + 2 * b3 + b4)
-                th_n = th + dt / 6.0 * (w1 + 2 * w2 + 2 * w3 + w4)
-                if not (math.isfinite(pp_n) and math.isfinite(qq_n) and math.isfinite(th_n)):
+        if t0 == 0.0:
+            ya, yb, yc, yd = p0[k], q0[k], th0[k], 0.0
+            mem = 0
+            status = OK
+            last_out = -1.0 if parked(ya, yb, yc, park_e, park_th) else 0.0
+            peak_s = peak_w = 0.0
+            low = margin(ya, yb, prm)
+            last_sign = 0
+            rev = 0
+            hstep = -1.0
+            rejected = False
+        else:  # go on from where the last record ended, the step size included
+            ya, yb, yc = carry_f[k, 0], carry_f[k, 1], carry_f[k, 2]
+            last_out, peak_s, peak_w = carry_f[k, 3], carry_f[k, 4], carry_f[k, 5]
+            yd, low = carry_f[k, 6], carry_f[k, 7]
+            hstep, rejected = carry_f[k, 8], carry_f[k, 9] > 0.5
+            mem, status = carry_i[k, 0], carry_i[k, 1]
+            last_sign, rev = carry_i[k, 2], carry_i[k, 3]
+        a_prev = park_amplitude(ya, yb, yc, park_e, park_th)
+        t = t0
+        nsteps = 0
+        if hstep <= 0.0:
+            s1, w1, _ = inputs(c, ya, yb, yc, prm, mem, True)
+            hstep = rodas.initial_step(ya, yb, -s1 - w1 * yb, w1 * ya, rtol, atol, horizon)
+        while status == OK and t < horizon:
+            if nsteps >= max_steps:
+                status = TOO_MANY
+                break
+            s1, w1, mem_try = inputs(c, ya, yb, yc, prm, mem, True)  # the law may switch here
+            fa, fb, fc, fd = -s1 - w1 * yb, w1 * ya, w1, abs(s1)
+            hcur = min(hstep, horizon - t)
+            to_end = hcur == horizon - t
+            step = dstep(ya, yb, yc, yd, fa, fb, fc, fd, hcur, c, prm, mem_try)
+            na, nb, nc, nd, nfa, nfb, nfc, _nfd = step[0:8]
+            e5, e3 = step[8:12], step[12:16]
+            Ka, Kb, Kc, Kd = step[16], step[17], step[18], step[19]
+            q5 = q3 = 0.0
+            for i, (y, z) in enumerate(((ya, na), (yb, nb), (yc, nc), (yd, nd))):
+                sc = atol + rtol * max(abs(y), abs(z))
+                q5 += (e5[i] / sc) ** 2
+                q3 += (e3[i] / sc) ** 2
+            err = 0.0 if q5 == 0.0 and q3 == 0.0 else hcur * q5 / math.sqrt(4.0 * (q5 + 0.01 * q3))
+            if not (math.isfinite(err) and math.isfinite(na + nb + nc + nd)):
+                hstep = rodas.NONFINITE_SHRINK * hcur
+                rejected = True
+                if hstep < rodas.MIN_STEP_RELATIVE * max(1.0, t):
                     status = NON_FINITE
                     break
-                peak_s = max(peak_s, abs(s1), abs(s2), abs(s3), abs(s4))
-                peak_w = max(peak_w, abs(w1), abs(w2), abs(w3), abs(w4))
-                path += dt / 6.0 * (abs(s1) + 2 * abs(s2) + 2 * abs(s3) + abs(s4))
-                last_sign, rev = reversal(s1, last_sign, rev, thr)
-                pp, qq, th = pp_n, qq_n, th_n
-                m = margin(pp, qq, prm)
-                low = min(low, m)
-                if m < -fov_tol:
-                    status = LOST
-                    last_out = (i + 1) * dt
-                    break
-                if not parked(pp, qq, th, park_e, park_th):
-                    last_out = (i + 1) * dt
-            store(
-                out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
-            )
-            keep(
-                carry_f, carry_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, mem, status,
-                last_sign, rev,
+                continue
+            if err > 1.0:
+                hstep = hcur * dop853.rejected_step_ratio(err)
+                rejected = True
+                continue
+            nsteps += 1
+            have_F = False
+            F = NO_DENSE
+            # the hybrid's switch inside the step: the earliest fraction where the law, asked
+            # with its memory free to change, changes it (bisected on the dense output); the
+            # step is cut there and the next one starts in the new mode
+            x_cut = 1.0
+            if inputs(c, na, nb, nc, prm, mem_try, True)[2] != mem_try:
+                F = dcoef(ya, yb, yc, yd, na, nb, nc, nd, hcur, Ka, Kb, Kc, Kd, c, prm, mem_try)
+                have_F = True
+                lo, hi = 0.0, 1.0
+                for _ in range(ROOT_ITERATIONS):
+                    mid = 0.5 * (lo + hi)
+                    za, zb, zc, _ = at(mid, ya, yb, yc, yd, F)
+                    if inputs(c, za, zb, zc, prm, mem_try, True)[2] != mem_try:
+                        hi = mid
+                    else:
+                        lo = mid
+                    if hi - lo <= ROOT_XTOL:
+                        break
+                x_cut = hi
+                na, nb, nc, nd = at(x_cut, ya, yb, yc, yd, F)
+                nfa, nfb, nfc, _nfd = rhs(na, nb, nc, nd, c, prm, mem_try)
+            h_acc = x_cut * hcur
+            t_new = horizon if (to_end and x_cut == 1.0) else t + h_acc
+            mem = mem_try
+            peak_s = max(peak_s, max(Kd))
+            peak_w = max(peak_w, max(Kc), -min(Kc))
+            last_sign, rev = reversal(s1, last_sign, rev, thr)
+            # the least margin of E in the image: at the ends, or at an extremum of p or q
+            # inside the step (where its stage rates change sign and it may beat the least)
+            low_new = min(low, margin(na, nb, prm))
+            if min(Ka) < 0.0 < max(Ka) or min(Kb) < 0.0 < max(Kb):
+                p_hi = dop853.rise_bound(ya, na, Ka, h_acc, True, SLOPE_SAFETY)
+                p_lo = -dop853.rise_bound(ya, na, Ka, h_acc, False, SLOPE_SAFETY)
+                q_hi = dop853.rise_bound(yb, nb, Kb, h_acc, True, SLOPE_SAFETY)
+                q_lo = -dop853.rise_bound(yb, nb, Kb, h_acc, False, SLOPE_SAFETY)
+                if min(p_lo - prm[3], prm[4] - p_hi, q_lo - prm[5], prm[6] - q_hi) < low_new:
+                    if not have_F:
+                        F = dcoef(ya, yb, yc, yd, na, nb, nc, nd, hcur, Ka, Kb, Kc, Kd, c, prm, mem)
+                        have_F = True
+                    for which in range(4):
+                        # the least sample of p, -p, q, -q, refined on its neighbours
+                        best, ib = math.inf, 0
+                        for qi in range(SCAN + 1):
+                            v = probe(x_cut * qi / SCAN, ya, yb, yc, F, which, prm, 1.0, 1.0, 0.0)
+                            if v < best:
+                                best, ib = v, qi
+                        if 0 < ib < SCAN:
+                            v, _ = least(
+                                ya, yb, yc, F, which, x_cut * (ib - 1) / SCAN,
+                                x_cut * (ib + 1) / SCAN, prm,
+                            )  # fmt: skip
+                            best = min(best, v)
+                        edge = (prm[3], -prm[4], prm[5], -prm[6])[which]
+                        low_new = min(low_new, best - edge)
+            if low_new < -fov_tol:
+                # E leaves the image inside the step: where, located on the dense output
+                if not have_F:
+                    F = dcoef(ya, yb, yc, yd, na, nb, nc, nd, hcur, Ka, Kb, Kc, Kd, c, prm, mem)
+                    have_F = True
+                x0, g0 = 0.0, margin(ya, yb, prm) + fov_tol
+                xr = x_cut
+                for qi in range(1, 4 * SCAN + 1):
+                    x1 = x_cut * qi / (4 * SCAN)
+                    g1 = probe(x1, ya, yb, yc, F, 4, prm, park_e, park_th, fov_tol)
+                    if g1 < 0.0:
+                        xr = root(ya, yb, yc, F, 4, x0, g0, x1, g1, prm, park_e, park_th, fov_tol)
+                        break
+                    x0, g0 = x1, g1
+                ya, yb, yc, yd = at(xr, ya, yb, yc, yd, F)
+                t = t + xr * hcur
+                low = min(low, -fov_tol)
+                last_out = t
+                status = LOST
+                break
+            low = low_new
+            # parking: the last time not parked, located where the step parks or leaves the
+            # parked set and comes back (screened on the cubic Hermite interpolant)
+            plo, phi = hermite_extremes(ya, na, h_acc * fa, h_acc * nfa, min(ya, na), max(ya, na))
+            qlo, qhi = hermite_extremes(yb, nb, h_acc * fb, h_acc * nfb, min(yb, nb), max(yb, nb))
+            tlo, thi = hermite_extremes(yc, nc, h_acc * fc, h_acc * nfc, min(yc, nc), max(yc, nc))
+            r_in = math.sqrt(max(plo * plo, phi * phi) + max(qlo * qlo, qhi * qhi))
+            a_in = max(r_in / park_e, heading_peak(tlo, thi) / park_th)
+            a_new = park_amplitude(na, nb, nc, park_e, park_th)
+            if a_new >= 1.0:
+                last_out = t_new
+            elif a_prev >= 1.0 or a_in >= 1.0:
+                if not have_F:
+                    F = dcoef(ya, yb, yc, yd, na, nb, nc, nd, hcur, Ka, Kb, Kc, Kd, c, prm, mem)
+                    have_F = True
+                x0, g0 = 0.0, a_prev - 1.0
+                xo, go, xi, gi = -1.0, 0.0, 1.0, 0.0
+                for qi in range(1, SCAN + 1):
+                    x1 = x_cut * qi / SCAN
+                    if qi == SCAN:
+                        g1 = a_new - 1.0
+                    else:
+                        g1 = probe(x1, ya, yb, yc, F, 5, prm, park_e, park_th, fov_tol)
+                    if g0 >= 0.0 and g1 < 0.0:
+                        xo, go, xi, gi = x0, g0, x1, g1
+                    x0, g0 = x1, g1
+                if xo >= 0.0:
+                    if go == 0.0:
+                        last_out = t + xo * hcur
+                    else:
+                        xr = root(ya, yb, yc, F, 5, xo, go, xi, gi, prm, park_e, park_th, fov_tol)
+                        last_out = t + xr * hcur
+            a_prev = a_new
+            ya, yb, yc, yd = na, nb, nc, nd
+            t = t_new
+            ratio = dop853.accepted_step_ratio(err)
+            hstep = hcur * (min(1.0, ratio) if rejected else ratio)
+            rejected = False
+        store(
+            out_f, out_i, k, ya, yb, yc, last_out, peak_s, peak_w, yd, low, status, rev, mem,
+            nsteps,
+        )  # fmt: skip
+        keep(
+            carry_f, carry_i, k, ya, yb, yc, last_out, peak_s, peak_w, yd, low, mem, status,
+            last_sign, rev,
+        )  # fmt: skip
+        carry_f[k, 8] = hstep  # the continuous loop's next step (the camera's buffer otherwise)
+        carry_f[k, 9] = 1.0 if rejected else 0.0
+
+    @numba.njit(parallel=True, **JIT_OPTIONS)
+    def continuous(
+        ctrl, p0, q0, th0, prm, horizon, t0, rtol, atol, max_steps, park_e, park_th, fov_tol,
+        out_f, out_i, carry_f, carry_i,
+    ):  # fmt: skip
+        for k in numba.prange(p0.shape[0]):
+            lane_continuous(
+                k, ctrl, p0, q0, th0, prm, horizon, t0, rtol, atol, max_steps, park_e, park_th,
+                fov_tol, out_f, out_i, carry_f, carry_i,
             )  # fmt: skip
 
     @numba.njit(**JIT_OPTIONS)
@@ -265,8 +505,9 @@ def _kernels_for(inputs):
                     last_out = (i + 1) * period
             pp, qq = seen(x, y, th, 0.0, 0.0)
             store(
-                out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem
-            )
+                out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem,
+                nframes,
+            )  # fmt: skip
             keep(
                 carry_f, carry_i, k, x, y, th, last_out, peak_s, peak_w, path, low, mem, status,
                 last_sign, rev,
@@ -309,8 +550,9 @@ def _run(mode, ctrl, starts, lane_id, prm, horizon, step, sampled, carry, start)
     p0, q0, th0 = (np.ascontiguousarray(starts[:, j], dtype=float) for j in range(3))
     if mode == "continuous":
         continuous(
-            ctrl, p0, q0, th0, prm, float(horizon), float(step), park_e, park_th, tol, out_f,
-            out_i, cf, ci, int(start),
+            ctrl, p0, q0, th0, prm, float(horizon), int(start) * float(step),
+            float(get_default("endpoint.map_rtol")), float(get_default("endpoint.map_atol")),
+            int(get_default("endpoint.max_steps")), park_e, park_th, tol, out_f, out_i, cf, ci,
         )  # fmt: skip
     else:
         fps, latency, noise_px, line_length, seed = sampled
@@ -328,7 +570,7 @@ def _outcome(out_f, out_i, look) -> np.ndarray:
     parked = ok & (out_f[:, 3] <= (1.0 - tail) * look)
     out = np.where(parked, "parked", "not_parked").astype(object)
     out[out_i[:, 0] == LOST] = "lost"
-    out[out_i[:, 0] == NON_FINITE] = "failed"
+    out[(out_i[:, 0] == NON_FINITE) | (out_i[:, 0] == TOO_MANY)] = "failed"
     return out
 
 
@@ -359,7 +601,7 @@ def _starts(p0, q0, th0) -> np.ndarray:
 
 
 def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None, start: int = 0):
-    """Run the continuous loops (Eq. 10 in image features, each law) from the given starts (RK4).
+    """Run the continuous loops (Eq. 10 in image features, each law) from the given starts (DOP853).
 
     Parameters
     ----------
@@ -369,21 +611,24 @@ def run_continuous(ctrl, p0, q0, th0, prm, horizon: float, dt: float, carry=None
         ``(n,)`` the end point ahead and to the right [m], the heading [rad].
     prm : numpy.ndarray
         The parameters (:func:`.laws.parameters`).
-    horizon, dt : float
-        Length of the record and the step [s].
+    horizon : float
+        Length of the record [s].
+    dt : float
+        The unit of ``start`` [s] (the kernel steps adaptively).
     carry : tuple of numpy.ndarray, optional
-        ``(carry_f, carry_i)``: each lane's whole state, written at the end
-        of the record; with ``start > 0``, read first and gone on from.
+        ``(carry_f, carry_i)``: each lane's whole state, its next step size included,
+        written at the end of the record; with ``start > 0``, read first and gone on from.
     start : int
-        Steps already run (0: from the starts).
+        The record already run, in units of ``dt`` (0: from the starts).
 
     Returns
     -------
     tuple of numpy.ndarray
         ``out_f (n, 9)``: final ``p, q, theta``, the last time not parked,
         peak ``|s|``, peak ``|omega|``, path length, the least margin of E
-        inside the image; ``out_i (n, 3)``: status, reversals, memory.
-        Going on over a longer record gives what one run over it would.
+        inside the image; ``out_i (n, 4)``: status, reversals, memory, accepted steps.
+        Going on over a longer record gives what one run over it would, within the
+        tolerance (the step ends at the first record's end).
     """
     starts = _starts(p0, q0, th0)
     out_f, out_i, _ = _run("continuous", ctrl, starts, None, prm, horizon, dt, None, carry, start)
@@ -484,7 +729,7 @@ def run_map(
     horizon : float
         The first record's length [s].
     dt : float, optional
-        RK4 step of the continuous loop.
+        The unit of the continuous loop's carried record (it steps adaptively).
     sampled : tuple, optional
         ``(frame_rate, latency_frames, noise_px, line_length, seed)``: the camera's loop instead.
     pose_id : numpy.ndarray, optional
@@ -527,8 +772,9 @@ def run_map(
     )
 
 
-def _reference(c, start, row, rtol, atol, *, prm, horizon, dt):
-    """One lane by DOP853, the hybrid's switch located as an event; its errors against ``row``."""
+def _reference(c, start, row, rtol, atol, *, prm, horizon):
+    """One lane by scipy's DOP853, the hybrid's switch and the extremes of ``p`` and ``q`` (where
+    the least margin lies) located as events; its errors against ``row``."""
     from scipy.integrate import solve_ivp
 
     if start[0] == 0.0 and start[1] == 0.0:
@@ -550,18 +796,30 @@ def _reference(c, start, row, rtol, atol, *, prm, horizon, dt):
 
     reach.terminal = True
     reach.direction = -1
+
+    def p_rate(_t, z):  # an extremum of p: where the least margin may lie
+        return rhs(_t, z)[0]
+
+    def q_rate(_t, z):  # an extremum of q
+        return rhs(_t, z)[1]
+
+    def margin_of(zz):
+        return float(np.min(np.minimum.reduce(
+            [zz[0] - prm[3], prm[4] - zz[0], zz[1] - prm[5], prm[6] - zz[1]]
+        )))  # fmt: skip
+
     z, t0, low = np.array(start, dtype=float), 0.0, np.inf
     while True:
-        events = reach if (hybrid[c] and mem[0] == laws.MEM_APPROACH) else None
+        events = [p_rate, q_rate]
+        if hybrid[c] and mem[0] == laws.MEM_APPROACH:
+            events.append(reach)
         sol = solve_ivp(
-            rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol,
-            dense_output=True, events=events,
+            rhs, (t0, horizon), z, method="DOP853", rtol=rtol, atol=atol, events=events,
         )  # fmt: skip
-        grid = np.linspace(t0, sol.t[-1], max(2, int((sol.t[-1] - t0) / dt) * 4 + 1))
-        zz = sol.sol(grid)
-        low = min(low, float(np.min(np.minimum.reduce(
-            [zz[0] - prm[3], prm[4] - zz[0], zz[1] - prm[5], prm[6] - zz[1]]
-        ))))  # fmt: skip
+        low = min(low, margin_of(sol.y[:, [0, -1]]))
+        for ev in sol.y_events[:2]:
+            if len(ev):
+                low = min(low, margin_of(np.asarray(ev).T))
         z, t0 = sol.y[:, -1], float(sol.t[-1])
         if sol.status == 1 and t0 < horizon:
             heading = math.atan2(math.sin(z[2]), math.cos(z[2]))
@@ -576,12 +834,11 @@ def _reference(c, start, row, rtol, atol, *, prm, horizon, dt):
 
 
 def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, float]:
-    """The RK4 kernel against a tight DOP853 reference (scipy) on sample lanes (Eq. 10).
+    """The continuous kernel against scipy's DOP853 at tighter tolerances on sample lanes (Eq. 10).
 
     The reference fixes the lane's memory at the start (the textbook law's
     direction) and switches ours to the spin exactly where ``e`` reaches the
-    park radius (an event), where the kernel switches at the next step: the
-    error reported includes that timing (below ``dt`` times ``|e'|``).
+    park radius (an event); the kernel locates the same switch on its dense output.
 
     Parameters
     ----------
@@ -589,22 +846,27 @@ def validate(ctrl, p0, q0, th0, prm, horizon: float, dt: float) -> dict[str, flo
         ``(n,)`` sample lanes.
     prm : numpy.ndarray
         The parameters.
-    horizon, dt : float
-        Record and RK4 step [s].
+    horizon : float
+        Record [s].
+    dt : float
+        The engine's step argument (the kernel steps adaptively).
 
     Returns
     -------
     dict
         ``max_position_error`` (final ``p, q`` [m]), ``max_heading_error``
         (final ``theta`` [rad]), ``max_margin_error`` (the least margin of E in
-        the image [m]), ``lanes`` (the lanes where E stayed in the image) and
-        the reference's tolerances.
+        the image [m]), ``lanes`` (the lanes where E stayed in the image), the
+        reference's tolerances and the kernel's (``map_rtol``, ``map_atol``).
     """
-    reference = partial(_reference, prm=prm, horizon=horizon, dt=dt)
+    reference = partial(_reference, prm=prm, horizon=horizon)
     errors = ("max_position_error", "max_heading_error", "max_margin_error")
-    return engine.validate_lanes(
+    out = engine.validate_lanes(
         KIND, ctrl, _starts(p0, q0, th0), prm, horizon, dt, reference, errors
     )
+    out["map_rtol"] = float(get_default("endpoint.map_rtol"))
+    out["map_atol"] = float(get_default("endpoint.map_atol"))
+    return out
 
 
 def trajectory(

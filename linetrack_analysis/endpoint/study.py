@@ -123,7 +123,7 @@ class EndpointStudy(Record):
     noise : dict
         The camera loop's settings.
     validation : dict
-        The RK4 maps against DOP853.
+        The maps' DOP853 kernel against scipy's DOP853 at tighter tolerances.
     reference : dict
         The least time to park on a sample, and ours' time over it.
     loops_per_second : dict
@@ -587,7 +587,7 @@ def verdicts(study: EndpointStudy) -> list[str]:
     ]
     if not study.validation["ok"]:
         lines.append(
-            "- The RK4 maps differ from the DOP853 reference by more than a tenth of the parking "
+            "- The maps differ from the DOP853 reference by more than a tenth of the parking "
             "tolerance: treat the figures above with care."
         )
     ref = study.reference

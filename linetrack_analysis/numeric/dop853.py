@@ -83,52 +83,71 @@ def _sum(coeffs: np.ndarray, names: list[str]) -> str:
     return " + ".join(terms) if terms else "0.0"
 
 
-def make_dop853_step(rhs):
-    """Build one DOP853 step and its dense output for a 2-state system with 6 parameters, e.g. Eqs. (11) + (14).
+def make_dop853_step(rhs, args: str = "p0, p1, p2, p3, p4, p5", components: str = "ab"):
+    """Build one DOP853 step and its dense output for a small system, e.g. Eqs. (11) + (14) or Eq. (10).
 
     Parameters
     ----------
     rhs : numba function
-        ``rhs(a, b, p0, ..., p5) -> (da, db)``.
+        ``rhs(a, b, ..., *args) -> (da, db, ...)``, one state and one rate per component.
+    args : str
+        The names of the arguments ``rhs`` takes after the state, comma-separated (default
+        the batch simulator's six parameters; the directed-line maps pass ``c, p, mem``).
+    components : str
+        One letter per state component (default ``ab``: two states; the end point's maps
+        use ``abcd``).
 
     Returns
     -------
     tuple of numba functions
-        ``step(ya, yb, fa, fb, h, p0, ..., p5)`` returns the new state
+        For two components: ``step(ya, yb, fa, fb, h, *args)`` returns the new state
         ``na, nb``, its rate ``nfa, nfb``, the error estimates
         ``e5a, e5b, e3a, e3b`` (not yet weighted) and the 13 stages of each
-        component, ``Ka, Kb``. ``coefficients(ya, yb, na, nb, h, Ka, Kb, p0,
-        ..., p5)`` returns the dense output's 14 coefficients
+        component, ``Ka, Kb``. ``coefficients(ya, yb, na, nb, h, Ka, Kb,
+        *args)`` returns the dense output's 14 coefficients
         ``Fa0 .. Fa6, Fb0 .. Fb6``; it costs 3 more evaluations of ``rhs``, so
-        it is called only for the steps that need it.
+        it is called only for the steps that need it. More components take and return
+        theirs in the same places, in the order of ``components``.
     """
     tab = dop853_tableau()
     A, B, D = tab["A"], tab["B"], tab["D"]
     n = int(tab["stages"])
-    ps = "p0, p1, p2, p3, p4, p5"
-    lines = [f"def step(ya, yb, fa, fb, h, {ps}):", "    k0a = fa", "    k0b = fb"]
-    for s in range(1, n):
-        za = _sum(A[s, :s], [f"k{j}a" for j in range(s)])
-        zb = _sum(A[s, :s], [f"k{j}b" for j in range(s)])
-        lines.append(f"    k{s}a, k{s}b = rhs(ya + h * ({za}), yb + h * ({zb}), {ps})")
-    lines.append(f"    na = ya + h * ({_sum(B, [f'k{j}a' for j in range(n)])})")
-    lines.append(f"    nb = yb + h * ({_sum(B, [f'k{j}b' for j in range(n)])})")
-    lines.append(f"    k{n}a, k{n}b = rhs(na, nb, {ps})")  # the rate at the end (FSAL)
-    for c in "ab":
+    if not all(a.strip().isidentifier() for a in args.split(",")):
+        raise ValueError(f"args = {args!r}: not a comma-separated list of names")
+    if not (
+        components.isalpha() and components.islower() and len(set(components)) == len(components)
+    ):
+        raise ValueError(f"components = {components!r}: not distinct lower-case letters")
+    ps = args
+    cs = components
+
+    def names(prefix: str, suffix: str = "") -> str:
+        return ", ".join(f"{prefix}{c}{suffix}" for c in cs)
+
+    def stage(s: int) -> str:
+        points = ", ".join(
+            f"y{c} + h * ({_sum(A[s, :s], [f'k{j}{c}' for j in range(s)])})" for c in cs
+        )
+        return f"    {', '.join(f'k{s}{c}' for c in cs)} = rhs({points}, {ps})"
+
+    lines = [f"def step({names('y')}, {names('f')}, h, {ps}):"]
+    lines += [f"    k0{c} = f{c}" for c in cs]
+    lines += [stage(s) for s in range(1, n)]
+    lines += [f"    n{c} = y{c} + h * ({_sum(B, [f'k{j}{c}' for j in range(n)])})" for c in cs]
+    # the rate at the end (FSAL)
+    lines.append(f"    {', '.join(f'k{n}{c}' for c in cs)} = rhs({names('n')}, {ps})")
+    for c in cs:
         for name, w in (("e5", tab["E5"]), ("e3", tab["E3"])):
             lines.append(f"    {name}{c} = {_sum(w, [f'k{j}{c}' for j in range(n + 1)])}")
-    ka = ", ".join(f"k{j}a" for j in range(n + 1))
-    kb = ", ".join(f"k{j}b" for j in range(n + 1))
-    lines.append(f"    return na, nb, k{n}a, k{n}b, e5a, e5b, e3a, e3b, ({ka}), ({kb})")
+    stages = ", ".join("(" + ", ".join(f"k{j}{c}" for j in range(n + 1)) + ")" for c in cs)
+    rates = ", ".join(f"k{n}{c}" for c in cs)
+    lines.append(f"    return {names('n')}, {rates}, {names('e5')}, {names('e3')}, {stages}")
     lines.append("")
-    lines.append(f"def coefficients(ya, yb, na, nb, h, Ka, Kb, {ps}):")
-    for c in "ab":
+    lines.append(f"def coefficients({names('y')}, {names('n')}, h, {names('K')}, {ps}):")
+    for c in cs:
         lines += [f"    k{j}{c} = K{c}[{j}]" for j in range(n + 1)]
-    for s in range(n + 1, A.shape[0]):  # the dense output's extra stages
-        za = _sum(A[s, :s], [f"k{j}a" for j in range(s)])
-        zb = _sum(A[s, :s], [f"k{j}b" for j in range(s)])
-        lines.append(f"    k{s}a, k{s}b = rhs(ya + h * ({za}), yb + h * ({zb}), {ps})")
-    for c in "ab":
+    lines += [stage(s) for s in range(n + 1, A.shape[0])]  # the dense output's extra stages
+    for c in cs:
         lines += [
             f"    d{c} = n{c} - y{c}",
             f"    F{c}0 = d{c}",
@@ -139,7 +158,7 @@ def make_dop853_step(rhs):
             lines.append(
                 f"    F{c}{3 + i} = h * ({_sum(D[i], [f'k{j}{c}' for j in range(A.shape[0])])})"
             )
-    lines.append(f"    return {', '.join(f'F{c}{i}' for c in 'ab' for i in range(7))}")
+    lines.append(f"    return {', '.join(f'F{c}{i}' for c in cs for i in range(7))}")
     namespace = {"rhs": rhs}
     exec(compile("\n".join(lines), "<dop853 step>", "exec"), namespace)  # our own generated source
     # the step is inlined into its caller (numba IR): no 26-float tuple crosses a call

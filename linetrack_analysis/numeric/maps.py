@@ -23,6 +23,11 @@ rule of the longer look, :func:`.outcome.look_longer_lanes`. A kind whose kernel
 carry each lane's state (``MapKind.carries``) goes on from the end of the last
 record; one that does not runs the lane again over the longer record.
 
+The kinds' continuous kernels integrate with DOP853 (:mod:`.dop853`, step-size
+control) and locate their events on each step's dense output; :data:`SCAN`,
+:func:`hermite_extremes` and :func:`heading_peak` are their shared screens.
+:func:`rk4_run` draws single paths for the figures.
+
 It implements no equation itself: each kind's kernels name theirs (Eq. 10 with
 the laws of Section VII).
 """
@@ -31,20 +36,26 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from importlib import import_module
 from typing import Any
 
+import numba
 import numpy as np
 
 from ..defaults import get_default
 from .outcome import look_longer_lanes
+from .rodas import JIT_OPTIONS
 
 __all__ = [
+    "SCAN",
     "Lanes",
     "MapKind",
     "cell",
+    "heading_peak",
+    "hermite_extremes",
     "lane_grid",
     "per_controller",
     "rk4_run",
@@ -54,6 +65,92 @@ __all__ = [
     "validate_lanes",
     "write_lanes_csv",
 ]
+
+#: Where a step of a map's continuous loop may hold an event (an extremum, a band's edge), its
+#: dense output is scanned at this many fractions for the sign changes (two in one step are
+#: found when they lie a fraction apart).
+SCAN = 8
+
+
+@numba.njit(**JIT_OPTIONS)
+def hermite_extremes(ya, yb, ma, mb, lo, hi):
+    """Extremes of a step's cubic Hermite interpolant, with ``lo``, ``hi`` (a map's screen; Eq. 10).
+
+    Parameters
+    ----------
+    ya, yb : float
+        The component at the step's start and end.
+    ma, mb : float
+        The step size times its rate there.
+    lo, hi : float
+        The extremes so far.
+
+    Returns
+    -------
+    tuple of float
+        ``(lo, hi)`` widened by the interpolant's extrema inside the step.
+
+    Examples
+    --------
+    >>> [round(v, 12) for v in hermite_extremes(0.0, 0.0, 1.0, -1.0, 0.0, 0.0)]  # up, then down
+    [0.0, 0.25]
+    """
+    qa = 6.0 * ya + 3.0 * ma - 6.0 * yb + 3.0 * mb
+    qb = -6.0 * ya - 4.0 * ma + 6.0 * yb - 2.0 * mb
+    qc = ma
+    roots = np.empty(2)
+    nr = 0
+    if abs(qa) < 1e-300:
+        if abs(qb) > 1e-300:
+            roots[0] = -qc / qb
+            nr = 1
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            roots[0] = (-qb - sq) / (2.0 * qa)
+            roots[1] = (-qb + sq) / (2.0 * qa)
+            nr = 2
+    for i in range(nr):
+        tau = roots[i]
+        if 0.0 < tau < 1.0:
+            t2 = tau * tau
+            t3 = t2 * tau
+            yv = (
+                (2 * t3 - 3 * t2 + 1) * ya
+                + (t3 - 2 * t2 + tau) * ma
+                + (-2 * t3 + 3 * t2) * yb
+                + (t3 - t2) * mb
+            )
+            lo = min(lo, yv)
+            hi = max(hi, yv)
+    return lo, hi
+
+
+@numba.njit(**JIT_OPTIONS)
+def heading_peak(lo, hi):
+    """The largest wrapped ``|theta|`` over the headings ``[lo, hi]`` (a map's screen; Eq. 10).
+
+    Parameters
+    ----------
+    lo, hi : float
+        The least and largest heading [rad], unwrapped.
+
+    Returns
+    -------
+    float
+        ``pi`` if an odd multiple of ``pi`` lies inside, else the larger wrapped end.
+
+    Examples
+    --------
+    >>> float(heading_peak(3.0, 3.5)) == float(np.pi), round(float(heading_peak(-0.2, 0.1)), 12)
+    (True, 0.2)
+    """
+    if math.floor((hi - math.pi) / (2 * math.pi)) > math.floor((lo - math.pi) / (2 * math.pi)):
+        return math.pi  # an odd multiple of pi lies inside
+    return max(
+        abs(math.atan2(math.sin(lo), math.cos(lo))), abs(math.atan2(math.sin(hi), math.cos(hi)))
+    )
 
 
 @dataclass(frozen=True)
@@ -195,7 +292,8 @@ def run_lanes(
     horizon : float
         The first record's length [s].
     dt : float, optional
-        The continuous loop's RK4 step [s].
+        The continuous loop's step argument [s] (the kinds' kernels step adaptively; a kind
+        that carries its lanes counts the record already run in this unit).
     sampled : tuple, optional
         The camera loop's settings, ``(frame_rate, latency_frames, ...)``: run it instead.
     pose_id : numpy.ndarray, optional
@@ -364,7 +462,7 @@ def validate_lanes(
     prm : numpy.ndarray
         The parameters.
     horizon, dt : float
-        Record and RK4 step [s].
+        Record and the step argument of the kind's kernel [s].
     reference : callable
         ``reference(c, start, out_f_row, rtol, atol) -> {error: value}``, or None for a
         lane the reference skips; run on each lane the kernel ran to its end.

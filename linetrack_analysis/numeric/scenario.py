@@ -788,13 +788,16 @@ def paper_scenario() -> Scenario:
     return scenario_from_dict({})
 
 
-def packaged_scenario(name: str) -> Scenario:
+def packaged_scenario(name: str, overrides: dict | None = None) -> Scenario:
     """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated.
 
     Parameters
     ----------
     name : str
         The file's name (``direction.toml``, ``endpoint.toml``).
+    overrides : dict, optional
+        ``table -> {key: value}`` merged into the file's tables before validation (quick
+        mode's small grids, :data:`..publish.results.QUICK`).
 
     Returns
     -------
@@ -805,7 +808,14 @@ def packaged_scenario(name: str) -> Scenario:
 
     packaged = resources.files("linetrack_analysis").joinpath(f"scenarios/{name}")
     with resources.as_file(packaged) as path:
-        return load_scenario(path)
+        if not overrides:
+            return load_scenario(path)
+        from ..inputs import load_toml
+
+        data = load_toml(path, name)
+    for table, keys in overrides.items():
+        data[table] = {**data.get(table, {}), **keys}
+    return scenario_from_dict(data)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:

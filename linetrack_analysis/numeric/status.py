@@ -61,6 +61,7 @@ BATCH_CODES: tuple[Status, ...] = (
     Status.LEFT_DOMAIN,
     Status.NON_FINITE,
     Status.LOST_LINE,
+    Status.TOO_MANY_STEPS,
 )
 
 #: The Section VII maps' integer codes (:mod:`.maps`): ``MAP_CODES[code]`` is the status
@@ -70,4 +71,5 @@ MAP_CODES: tuple[Status, ...] = (
     Status.LEFT_DOMAIN,
     Status.NON_FINITE,
     Status.LOST_LINE,
+    Status.TOO_MANY_STEPS,
 )

@@ -26,6 +26,7 @@ __all__ = [
     "QUICK",
     "QUICK_ENV",
     "STORED",
+    "STUDIES",
     "analyse_files",
     "controller_files",
     "direction_scenario",
@@ -83,19 +84,9 @@ def _stored(name: str) -> Any | None:
 def _packaged(name: str):
     """A scenario file shipped in ``linetrack_analysis/scenarios/``, loaded and validated
     (in quick mode with :data:`QUICK`'s grid of initial poses)."""
-    from ..numeric.scenario import packaged_scenario, scenario_from_dict
+    from ..numeric.scenario import packaged_scenario
 
-    if not quick_mode() or name not in QUICK:
-        return packaged_scenario(name)
-    from importlib import resources
-
-    from ..inputs import load_toml
-
-    with resources.as_file(resources.files("linetrack_analysis") / "scenarios" / name) as path:
-        data = load_toml(path, name)
-    for table, keys in QUICK[name].items():
-        data[table] = {**data.get(table, {}), **keys}
-    return scenario_from_dict(data)
+    return packaged_scenario(name, QUICK.get(name) if quick_mode() else None)
 
 
 #: What a report run hands over to the chapters: name -> what it is.
@@ -216,6 +207,50 @@ def example_analyses() -> list[Any]:
     return _stored("analyses") or analyse_files(controller_files())
 
 
+def _sweep(quick: bool):
+    from ..numeric import sweep
+    from ..numeric.scenario import paper_scenario
+
+    grid = sweep.grid_from_dict(QUICK["grid"]) if quick else sweep.default_grid()
+    return sweep.run_sweep(grid, paper_scenario())
+
+
+def _robustness(quick: bool):
+    from ..numeric.scenario import paper_scenario
+    from ..robustness import RobustnessConfig, run_all
+
+    small = {"image_frames": QUICK["image_frames"]} if quick else {}
+    return run_all(paper_scenario(), RobustnessConfig(), **small)
+
+
+def _direction(quick: bool):
+    from ..direction.study import run_direction
+
+    return run_direction(direction_scenario())  # quick mode's grid comes with the scenario
+
+
+def _endpoint(quick: bool):
+    from ..endpoint.study import run_endpoint
+
+    return run_endpoint(endpoint_scenario())
+
+
+#: The studies a chapter asks for by name (each also a name of :data:`STORED`): ``study(quick)``
+#: computes one, small in quick mode. A new study is one function and one entry here.
+STUDIES = {
+    "sweep": _sweep,
+    "robustness": _robustness,
+    "direction": _direction,
+    "endpoint": _endpoint,
+}
+
+
+def _result(name: str) -> Any:
+    """The report run's stored result, or the study computed; in quick mode always small."""
+    quick = quick_mode()
+    return (None if quick else _stored(name)) or STUDIES[name](quick)
+
+
 def paper_sweep():
     """The default grid swept on the paper's scenario (Eqs. 11 + 14 over the gains).
 
@@ -224,12 +259,7 @@ def paper_sweep():
     SweepResult
         The stored result of the report run, or a fresh one.
     """
-    from ..numeric import sweep
-    from ..numeric.scenario import paper_scenario
-
-    if quick_mode():
-        return sweep.run_sweep(sweep.grid_from_dict(QUICK["grid"]), paper_scenario())
-    return _stored("sweep") or sweep.run_sweep(sweep.default_grid(), paper_scenario())
+    return _result("sweep")
 
 
 def paper_robustness():
@@ -240,12 +270,7 @@ def paper_robustness():
     RobustnessReport
         The stored result of the report run, or a fresh one.
     """
-    from ..numeric.scenario import paper_scenario
-    from ..robustness import RobustnessConfig, run_all
-
-    if quick_mode():
-        return run_all(paper_scenario(), RobustnessConfig(), image_frames=QUICK["image_frames"])
-    return _stored("robustness") or run_all(paper_scenario(), RobustnessConfig())
+    return _result("robustness")
 
 
 def direction_scenario():
@@ -267,11 +292,7 @@ def direction_study():
     DirectionStudy
         The stored result of the report run, or a fresh one.
     """
-    from ..direction.study import run_direction
-
-    if quick_mode():
-        return run_direction(direction_scenario())
-    return _stored("direction") or run_direction(direction_scenario())
+    return _result("direction")
 
 
 def endpoint_scenario():
@@ -293,8 +314,4 @@ def endpoint_study():
     EndpointStudy
         The stored result of the report run, or a fresh one.
     """
-    from ..endpoint.study import run_endpoint
-
-    if quick_mode():
-        return run_endpoint(endpoint_scenario())
-    return _stored("endpoint") or run_endpoint(endpoint_scenario())
+    return _result("endpoint")

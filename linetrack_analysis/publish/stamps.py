@@ -27,10 +27,12 @@ import copy
 import functools
 import hashlib
 import json
-from collections.abc import Iterable
 from pathlib import Path
 
 import nbformat
+
+from ..symbolic.cache import files_digest as _digest
+from ..symbolic.cache import source_files
 
 __all__ = [
     "PARTS",
@@ -51,26 +53,8 @@ SOURCE_SUFFIXES = frozenset({".py", ".toml", ".ipynb", ".json", ".csv", ".md", "
 KEY = "linetrack"
 
 
-def _files(folder: Path) -> Iterable[Path]:
-    if not folder.is_dir():
-        return []
-    return sorted(
-        p
-        for p in folder.rglob("*")
-        if p.is_file()
-        and p.suffix in SOURCE_SUFFIXES
-        and "__pycache__" not in p.parts
-        and ".ipynb_checkpoints" not in p.parts
-    )
-
-
-def _digest(root: Path, paths: Iterable[Path]) -> str:
-    h = hashlib.sha256()
-    for p in paths:
-        rel = p.relative_to(root).as_posix() if p.is_relative_to(root) else p.name
-        data = p.read_bytes() if p.is_file() else b"<missing>"
-        h.update(rel.encode() + b"\0" + str(len(data)).encode() + b"\0" + data)
-    return h.hexdigest()
+def _files(folder: Path) -> list[Path]:
+    return source_files(folder, SOURCE_SUFFIXES)
 
 
 @functools.lru_cache(maxsize=8)

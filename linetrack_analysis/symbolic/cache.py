@@ -29,11 +29,21 @@ import os
 import pickle
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any, TypeVar
 
-__all__ = ["DERIVATIONS", "ENV", "MAGIC", "derivation", "entry_path", "folder", "source_digest"]
+__all__ = [
+    "DERIVATIONS",
+    "ENV",
+    "MAGIC",
+    "derivation",
+    "entry_path",
+    "files_digest",
+    "folder",
+    "source_digest",
+    "source_files",
+]
 
 #: The environment variable naming the cache folder (``off``: no disk cache).
 ENV = "LINETRACK_CACHE"
@@ -65,16 +75,65 @@ def folder() -> Path | None:
     return Path(base) / "linetrack-analysis"
 
 
+def source_files(folder: Path, suffixes: Iterable[str]) -> list[Path]:
+    """The files under ``folder`` with one of ``suffixes``, sorted, without byte code (no equation).
+
+    The one walker of the package's sources: the derivation keys hash its ``.py`` files, the
+    chapters' stamps (:mod:`..publish.stamps`) more kinds.
+
+    Parameters
+    ----------
+    folder : pathlib.Path
+        Walked recursively; a missing folder has no files.
+    suffixes : iterable of str
+        The suffixes kept (``".py"``).
+
+    Returns
+    -------
+    list of pathlib.Path
+        Outside ``__pycache__`` and ``.ipynb_checkpoints``.
+    """
+    if not folder.is_dir():
+        return []
+    keep = frozenset(suffixes)
+    return sorted(
+        p
+        for p in folder.rglob("*")
+        if p.is_file()
+        and p.suffix in keep
+        and "__pycache__" not in p.parts
+        and ".ipynb_checkpoints" not in p.parts
+    )
+
+
+def files_digest(root: Path, paths: Iterable[Path]) -> str:
+    """One SHA-256 of files by their path relative to ``root`` and their bytes (no equation).
+
+    Parameters
+    ----------
+    root : pathlib.Path
+        The paths are named relative to it (by name if outside it).
+    paths : iterable of pathlib.Path
+        In order; a missing one counts as ``<missing>``.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
+    h = hashlib.sha256()
+    for p in paths:
+        rel = p.relative_to(root).as_posix() if p.is_relative_to(root) else p.name
+        data = p.read_bytes() if p.is_file() else b"<missing>"
+        h.update(rel.encode() + b"\0" + str(len(data)).encode() + b"\0" + data)
+    return h.hexdigest()
+
+
 @functools.cache
 def _digest_of(package: Path) -> str:
-    h = hashlib.sha256()
-    for p in sorted(package.rglob("*.py")):
-        if "__pycache__" in p.parts:
-            continue
-        data = p.read_bytes()
-        h.update(p.relative_to(package).as_posix().encode() + b"\0" + data + b"\0")
     import sympy
 
+    h = hashlib.sha256(files_digest(package, source_files(package, (".py",))).encode())
     h.update(f"python {sys.version_info[:3]} sympy {sympy.__version__}".encode())
     return h.hexdigest()
 
