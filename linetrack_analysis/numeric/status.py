@@ -61,11 +61,11 @@ BATCH_CODES: tuple[Status, ...] = (
     Status.LEFT_DOMAIN,
     Status.NON_FINITE,
     Status.LOST_LINE,
-    Status.TOO_MANY_STEPS,
 )
 
 #: The Section VII maps' integer codes (:mod:`.maps`): ``MAP_CODES[code]`` is the status
-#: (``left_domain``: the law is undefined there; ``lost_line``: the end point left the image).
+#: (``left_domain``: the law is undefined there; ``lost_line``: the end point left the image;
+#: ``too_many_steps``: the continuous loop spent its step budget).
 MAP_CODES: tuple[Status, ...] = (
     Status.OK,
     Status.LEFT_DOMAIN,
