@@ -425,6 +425,22 @@ _DIRECTION_STUDY = (
        "Offsets of the predictive reference's sample, >= 1."),
     _k("scenario", "direction", "mpc_n_theta", "int", "", (1, 1000), 8,
        "Headings of the predictive reference's sample, >= 1."),
+    _k("scenario", "direction", "family", "bool", "", None, False,
+       "Also run every law over the family of corridors (`family_*`), judged on the reach set."),
+    _k("scenario", "direction", "family_widths", "list", "2R", (0.05, 100.0),
+       (0.75, 0.95, 1.05, 1.25, 2.0, 3.0),
+       "The family of corridors: widths over 2 R = 2 s / omega_max, one corridor class each."),
+    _k("scenario", "direction", "family_offsets", "list", "", (0.01, 0.99), (0.5, 0.2),
+       "The family: where the line lies, as the share of the width above the lower limit "
+       "(0.5 symmetric)."),
+    _k("scenario", "direction", "family_speeds", "list", "m/s", _POS, (0.25, 0.5, 1.0),
+       "The family: the robot's speeds s."),
+    _k("scenario", "direction", "family_omega_max", "list", "rad/s", _POS, (1.25, 2.5),
+       "The family: the turn limits omega_max."),
+    _k("scenario", "direction", "family_n_y", "int", "", (2, 100_000), 12,
+       "The family: initial offsets per corridor, >= 2."),
+    _k("scenario", "direction", "family_n_theta", "int", "", (4, 100_000), 24,
+       "The family: initial headings per corridor, >= 4."),
 )  # fmt: skip
 _ENDPOINT_STUDY = (
     _k("scenario", "endpoint", "n_u", "int", "", (2, 100_000), 48,

@@ -52,6 +52,13 @@ def two_reports(tmp_path_factory):
     with pytest.MonkeyPatch.context() as mp:
         for key, value in (("n_y", 8), ("n_theta", 16), ("mpc_n_y", 1), ("mpc_n_theta", 1)):
             mp.setitem(scenario.DIRECTION_DEFAULTS, key, value)
+        # the packaged file turns the family of corridors on: two small corridors here
+        for key, value in (
+            ("family_widths", (0.75, 1.25)), ("family_offsets", (0.2,)),
+            ("family_speeds", (0.5,)), ("family_omega_max", (1.25,)),
+            ("family_n_y", 4), ("family_n_theta", 8),
+        ):  # fmt: skip
+            mp.setitem(scenario.DIRECTION_DEFAULTS, key, value)
         for key, value in (("n_u", 4), ("n_v", 3), ("n_theta", 8), ("mpc_samples", 1)):
             mp.setitem(scenario.ENDPOINT_DEFAULTS, key, value)
         mp.setenv(results.CONTROLLERS_ENV, str(unstable))
@@ -75,6 +82,9 @@ def test_report_writes_markdown_and_json(two_reports):
     direction = json.loads((out / "direction" / "direction.json").read_text())
     assert direction["grid"]["poses"] == 8 * 16
     assert next(r for r in direction["controllers"] if r["ours"])["violations"] == 0
+    family = direction["family"]["classes"]
+    assert [c["width_ratio"] for c in family] == [0.75, 1.25]
+    assert all(c["controllers"]["ours"]["joined_fraction"] == 1.0 for c in family)
     endpoint = json.loads((out / "endpoint" / "endpoint.json").read_text())
     assert endpoint["grid"]["poses"] == 4 * 3 * 8
     assert next(r for r in endpoint["controllers"] if r["ours"])["fov_violations"] == 0

@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+from functools import cache
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linetrack_analysis.direction import laws, maps, study
+from linetrack_analysis.direction.family import run_family
 from linetrack_analysis.direction.reference import minimum_time
 from linetrack_analysis.numeric.scenario import ScenarioError, load_scenario, scenario_from_dict
 from linetrack_analysis.symbolic import directed
@@ -176,6 +178,124 @@ def test_feasible_set_is_what_a_max_rate_turn_can_save(y_, th):
     assert (margin > 0) == _escape_keeps_limits(y_, th, -1.0, 1.5, R)
 
 
+# -- the reach set -------------------------------------------------------------------------------
+
+
+@cache
+def _reach_by_search(y_min, y_max, R, n_y=240, n_th=240, s_=0.5):
+    """Brute force: the grid cells from which turns at the rate limit (one heading bin each)
+    and straight runs of 1 to 128 turn-steps reach the forward heading inside the limits
+    (backward reachability to a fixed point, nearest cell). Nothing of the closed form."""
+    dth = 2 * math.pi / n_th
+    dt = dth / (s_ / R)
+    ys = y_min + (np.arange(n_y) + 0.5) * (y_max - y_min) / n_y
+    ths = -math.pi + np.arange(n_th) * dth  # bin n_th / 2 is the forward heading
+    Y, TH = np.meshgrid(ys, ths, indexing="ij")
+    moves = [  # the exact arc over one bin (its extremes of y are at its ends: 0 and pi are bins)
+        (Y + sign * R * (np.cos(TH) - np.cos(TH + sign * dth)), (np.arange(n_th) + sign) % n_th)
+        for sign in (-1, 1)
+    ]
+    moves += [
+        (Y + s_ * k * dt * np.sin(TH), np.arange(n_th)) for k in (1, 2, 4, 8, 16, 32, 64, 128)
+    ]
+    steps = []
+    for y_new, j_new in moves:
+        cell = np.round((y_new - y_min) / (y_max - y_min) * n_y - 0.5).astype(int)
+        steps.append(((y_new > y_min) & (y_new < y_max), np.clip(cell, 0, n_y - 1),
+                      np.broadcast_to(j_new, Y.shape)))  # fmt: skip
+    V = np.zeros(Y.shape, bool)
+    V[:, n_th // 2] = True
+    while True:
+        new = V.copy()
+        for ok, i_new, j_new in steps:
+            new |= ok & V[i_new, j_new]
+        if (new == V).all():
+            return V
+        V = new
+
+
+#: Corridors (y_min, y_max) at R = 0.4: narrower than 2 R (symmetric, asymmetric), just wider,
+#: and wide with a limit within 2 R of the line.
+_CORRIDORS = ((-0.35, 0.35), (-0.2, 0.5), (-0.25, 0.65), (-0.6, 0.7))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(_CORRIDORS), st.floats(0.0, 1.0), st.floats(-math.pi, math.pi))
+def test_reach_set_is_what_a_search_can_join(corridor, frac, th):
+    lo, hi = corridor
+    R = 0.4
+    y_ = lo + frac * (hi - lo)
+    closed = bool(laws.reach_set(np.array([y_]), np.array([th]), lo, hi, R)[0])
+    near = [
+        bool(laws.reach_set(np.array([y_ + dy]), np.array([th + da]), lo, hi, R)[0])
+        for dy in (-0.02, 0.0, 0.02)
+        for da in (-0.05, 0.0, 0.05)
+    ]
+    if any(v != closed for v in near):
+        return  # within the search's cells of the boundary
+    V = _reach_by_search(lo, hi, R)
+    i = int(np.clip(round((y_ - lo) / (hi - lo) * V.shape[0] - 0.5), 0, V.shape[0] - 1))
+    j = round((th + math.pi) / (2 * math.pi) * V.shape[1]) % V.shape[1]
+    assert bool(V[i, j]) == closed
+
+
+def test_reach_set_is_smaller_than_the_feasible_set_only_without_room_to_turn_round():
+    ys, ths = np.meshgrid(np.linspace(-0.34, 0.34, 69), np.linspace(-3.1, 3.1, 63))
+    for lo, hi in _CORRIDORS:
+        hu, hl = laws.barrier_values(ys, ths, lo, hi, 0.4)
+        feas = (hu > 0) & (hl > 0) & (ys > lo) & (ys < hi)
+        reach = laws.reach_set(ys, ths, lo, hi, 0.4)
+        assert not (reach & ~feas).any()
+        narrow = hi - lo <= 0.8
+        assert (reach != feas).any() == narrow, (lo, hi)
+    # the reversed robot in a narrow corridor is safe but cannot join: the search agrees
+    V = _reach_by_search(-0.35, 0.35, 0.4)
+    assert not V[:, 0].any() and V[:, V.shape[1] // 2].all()
+    assert not laws.reach_set(np.array([0.0]), np.array([math.pi]), -1.0, -0.1, 0.4)[0]
+
+
+def test_ours_joins_a_corridor_just_wider_than_2R_from_near_a_limit():
+    # issue 28's poses: 5 mm inside a limit, heading 5 or 10 degrees towards the line, forward
+    sc = load_scenario(DIRECTION_TOML)
+    ours = laws.controller_names().index("ours")
+    for lo, hi in ((-0.42, 0.42), (-0.3, 0.55)):
+        p = laws.parameters(sc, lo, hi)
+        y0 = np.array([hi - 0.005, hi - 0.005, lo + 0.005, lo + 0.005])
+        th0 = np.radians([-5.0, -10.0, 5.0, 10.0])
+        r = maps.run_map(np.full(4, ours), y0, th0, p, 30.0, dt=0.02)
+        assert (r.outcome == "converged").all(), (lo, hi, r.outcome)
+        assert (r.y_high < hi + 1e-6).all() and (r.y_low > lo - 1e-6).all()
+        assert (np.abs(np.arctan2(np.sin(r.final_theta), np.cos(r.final_theta))) < 0.05).all()
+
+
+def test_ours_joins_from_the_reach_set_over_a_family_of_corridors():
+    sc = scenario_from_dict(
+        {
+            "name": "family",
+            "limits": LIMITS,
+            "direction": {
+                "family_widths": [0.75, 1.05, 2.0],
+                "family_offsets": [0.5, 0.2],
+                "family_speeds": [0.5],
+                "family_omega_max": [1.25, 2.5],
+                "family_n_y": 8,
+                "family_n_theta": 16,
+            },
+        }
+    )
+    fam = run_family(sc)
+    assert len(fam.classes) == 3 and all(c.corridors == 4 for c in fam.classes)
+    for c in fam.classes:
+        o = c.controllers["ours"]
+        assert o["joined_fraction"] == 1.0 and o["crossings"] == 0, (c.width_ratio, o)
+        assert o["camera_crossings_inside_margin"] == 0, (c.width_ratio, o)
+        assert c.reach_fraction <= c.feasible_fraction
+        assert (c.reach_fraction < c.feasible_fraction) == (c.width_ratio <= 1.0)
+    # the anchors do fail there: the family can tell the difference
+    assert min(c.controllers["gvf"]["joined_fraction"] for c in fam.classes) < 0.9
+    assert max(c.controllers["samson"]["crossings"] for c in fam.classes) > 0
+
+
 def test_camera_limit_is_the_inscribed_circle():
     robot = load_scenario(ROOT / "linetrack_analysis" / "scenarios" / "example_robot.toml")
     cam = study.camera_limit(robot)
@@ -193,6 +313,9 @@ def test_camera_limit_is_the_inscribed_circle():
 def test_ours_converges_from_every_feasible_pose_without_crossing(small_study):
     ours = small_study.row("ours")
     assert ours.converged_fraction == 1.0 and ours.violations == 0
+    # a corridor wider than 2 R: every feasible pose can join the line
+    assert small_study.reach_fraction == small_study.feasible_fraction
+    assert ours.joined_fraction == 1.0 and small_study.family is None
     assert small_study.ours_guarantee and small_study.u_turn_possible
     # the others do cross: the comparison can tell the difference
     assert max(r.violations for r in small_study.controllers if not r.ours) > 0

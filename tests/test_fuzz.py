@@ -198,6 +198,9 @@ EXCLUDED = {
         isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < 0.1
     ),
 }
+#: Keys never changed: ``direction.family`` would run every law over 72 corridors for each draw
+#: (its own tests run it small); the bases leave it off.
+NOT_DRAWN = {"direction.family"}
 #: Study keys whose out-of-range draws would still be in range of a long run: only valid draws.
 _FOCAL_KEYS = ("focal_px", "focal_mm", "fov_deg")
 
@@ -282,6 +285,8 @@ def _mutated(draw, base: dict, tables: tuple[str, ...]) -> dict:
         table = draw(st.sampled_from(tables))
         key = draw(st.sampled_from(sorted(ALL_TABLES[table])))
         name, kind = f"{table}.{key}", ALL_TABLES[table][key][0]
+        if name in NOT_DRAWN:
+            continue
         sub = doc.setdefault(table, {})
         if not isinstance(sub, dict):
             continue
@@ -348,6 +353,8 @@ def _small_study(base: dict, table: str, keys: tuple[str, ...]) -> dict:
     doc = copy.deepcopy(base)
     sizes = {k: SMALL[f"{table}.{k}"][0] for k in keys}
     doc[table] = {**doc.get(table, {}), **sizes, "horizon": 2.0, "dt": 0.05}
+    if table == "direction":
+        doc[table]["family"] = False
     return doc
 
 

@@ -11,13 +11,21 @@ into one dispatch on the lane's index; the actuator limit is applied last. Nothi
 twice, and a law registered later (:func:`..symbolic.controllers.extra`) runs in the maps
 with nothing else edited.
 
-Ours' filter enforces, of the two barriers of the limit it moves towards (turn forward, turn
-to the reversed heading), the one that matches the nominal law's turn, or, where that one is
-negative, the larger of the two (the least violated, after a disturbance), and keeps the one
-it enforces while that one is above minus half the margin (hysteresis: with a late input the
-heading would otherwise straddle the kink): the feasible set is their union, each is
-invariant while it is enforced and non-negative, and the choice follows the sign of a smooth
-law, so pixel noise at the kink ``|theta| = pi/2`` does not switch it back and forth.
+Ours' filter keeps a **turn that joins** the line: clockwise (up to the forward heading, the
+top of the turn bounded by the upper limit's forward barrier and, from ``sin(theta) < 0``, the
+dip before it by the lower limit's reverse barrier: proof ``clockwise_join``) or its mirror
+anticlockwise. Heading forward it is the turn towards the line's direction on the side the
+robot moves to; heading backward it keeps the turn it has while that turn's barriers stay
+above minus half the margin (hysteresis: noise at the kink does not switch it), else takes the
+nominal law's if that one fits, else the other. In that mode it enforces the barrier of the
+limit moved to that the turn keeps (``dh/dt >= -alpha h``) and, while heading backward, a
+turn of at least ``omega_max |cos theta|`` in the mode's direction, so a nominal law that
+would turn the other way cannot carry the robot into a reversal it cannot undo. Where no
+joining turn fits (a pose outside the reach set, :func:`reach_set`, or one that must first
+move to where a U-turn fits), it keeps the limits with the reverse barrier and replaces the
+nominal by the same law on the mirror image: a reversed course along the middle of the room a
+U-turn needs, below or above the corridor's middle (or along the middle, in a corridor no
+wider than ``2 R``), until a turn fits.
 
 The laws read ``(y, theta)``, which the image gives exactly as
 ``(h rho / f, phi)`` (:func:`..symbolic.directed.directed_feature`); the
@@ -202,10 +210,15 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
 
     if c.safety_filter:
         i_alpha, i_margin = (slot[par.name] for par in c.engine_parameters)
+        select, constrain = safety
 
         @numba.njit(inline="always", **JIT_OPTIONS)
         def guard(yv, thw, w, p, mem):
-            return safety(yv, thw, w, p, mem, p[i_alpha], p[i_margin])
+            mode, y_t = select(yv, thw, w, p, mem, p[i_margin])
+            if mode == SAFE_BELOW or mode == SAFE_ABOVE:
+                # the same law on the mirror image: a reversed course along y = y_t
+                w = evaluate(y_t - yv, math.atan2(-math.sin(thw), -math.cos(thw)), p)[0]
+            return constrain(yv, thw, w, p, mode, p[i_alpha], p[i_margin]), mode
 
     else:
 
@@ -249,61 +262,103 @@ def _chain(branches):
     return dispatch
 
 
+#: The safety filter's memory (``mem``): the direction of the turn it keeps joinable (clockwise,
+#: anticlockwise), or that none is and it keeps the limits while heading for a U-turn's room
+#: below or above the corridor's middle (:func:`_safety_filter`).
+CLOCKWISE, ANTICLOCKWISE, SAFE_BELOW, SAFE_ABOVE = 1, 2, 3, 4
+
+
 @cache
 def _safety_filter():
+    """``(select, constrain)``: the filter's choice of mode and the bounds it enforces in it."""
     c = compiled()
     b_uf, b_ur = c["bound_upper_forward"], c["bound_upper_reverse"]
     b_lf, b_lr = c["bound_lower_forward"], c["bound_lower_reverse"]
     h_uf, h_ur = c["h_upper_forward"], c["h_upper_reverse"]
     h_lf, h_lr = c["h_lower_forward"], c["h_lower_reverse"]
 
-    @numba.njit(**JIT_OPTIONS)
-    def choose(mem, forward_code, hf, hr, eps, nominal_forward):
-        """Whether to enforce the forward barrier: keep the one enforced (code forward_code or
-        forward_code + 1) while it is above -eps; else the nominal's turn if its barrier holds,
-        else the larger barrier."""
-        if mem == forward_code and hf >= -eps:
-            return True
-        if mem == forward_code + 1 and hr >= -eps:
-            return False
-        if (hf if nominal_forward else hr) < 0.0:
-            return hf >= hr
-        return nominal_forward
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def joinable(clockwise, st, hcw, hccw, hur, hlr, thr):
+        """Whether a max-rate turn in that direction reaches the forward heading inside the
+        limits: clockwise, the top of the turn (h_cw) and, from sin(theta) < 0, the dip
+        before it (h_lr); anticlockwise the mirror."""
+        if clockwise:
+            return hcw >= thr and (st >= 0.0 or hlr >= thr)
+        return hccw >= thr and (st <= 0.0 or hur >= thr)
 
     @numba.njit(inline="always", **JIT_OPTIONS)
-    def safety(yv, thw, w, p, mem, alpha_, margin):
-        """The closed-form safety filter on the nominal ``w`` (Section VII): of the two barriers
-        of the limit the robot moves towards, enforce the one chosen by :func:`choose`; mem is
-        the enforced barrier (0 none, 1/2 the upper limit's forward/reverse one, 3/4 the lower
-        limit's), kept while it is above minus half the margin."""
-        w_max = p[1]
-        sv = p[0]
+    def select(yv, thw, w, p, mem, margin):
+        """The mode (see :data:`CLOCKWISE`) and, in a safe mode, the offset of the reversed
+        course it follows. Heading forward the turn is the one towards the line's direction
+        on the side moved to; heading backward the turn kept (while its barriers are above
+        minus half the margin), else the nominal's if joinable, else the other, else safe."""
         lo = p[2] + margin
         hi = p[3] - margin
-        r = sv / w_max
+        r = p[0] / p[1]
         st = math.sin(thw)
+        ct = math.cos(thw)
+        mid = 0.5 * (lo + hi)
+        if ct > 0.0:
+            if st > 0.0:
+                return CLOCKWISE, mid
+            if st < 0.0:
+                return ANTICLOCKWISE, mid
+            return (mem if mem == CLOCKWISE or mem == ANTICLOCKWISE else CLOCKWISE), mid
+        args = (yv, thw, lo, hi, r, 1.0, p[1])
+        hcw, hccw, hur, hlr = h_uf(*args), h_lf(*args), h_ur(*args), h_lr(*args)
         eps = 0.5 * margin + 1e-9  # hysteresis: half the margin
-        if st > 1e-12:  # moving towards the upper limit
-            hf = h_uf(yv, thw, lo, hi, r, alpha_, w_max)
-            hr = h_ur(yv, thw, lo, hi, r, alpha_, w_max)
-            fwd = choose(mem, 1, hf, hr, eps, w <= 0.0)
-            mem = 1 if fwd else 2
-            if fwd:
-                w = min(w, b_uf(yv, thw, lo, hi, r, alpha_, w_max))
-            else:
-                w = max(w, b_ur(yv, thw, lo, hi, r, alpha_, w_max))
-        elif st < -1e-12:  # towards the lower limit
-            hf = h_lf(yv, thw, lo, hi, r, alpha_, w_max)
-            hr = h_lr(yv, thw, lo, hi, r, alpha_, w_max)
-            fwd = choose(mem, 3, hf, hr, eps, w >= 0.0)
-            mem = 3 if fwd else 4
-            if fwd:
-                w = max(w, b_lf(yv, thw, lo, hi, r, alpha_, w_max))
-            else:
-                w = min(w, b_lr(yv, thw, lo, hi, r, alpha_, w_max))
-        return w, mem
+        if mem == CLOCKWISE and joinable(True, st, hcw, hccw, hur, hlr, -eps):
+            return CLOCKWISE, mid
+        if mem == ANTICLOCKWISE and joinable(False, st, hcw, hccw, hur, hlr, -eps):
+            return ANTICLOCKWISE, mid
+        cw = joinable(True, st, hcw, hccw, hur, hlr, 0.0)
+        ccw = joinable(False, st, hcw, hccw, hur, hlr, 0.0)
+        if cw and (w <= 0.0 or not ccw):
+            return CLOCKWISE, mid
+        if ccw:
+            return ANTICLOCKWISE, mid
+        # no turn fits from here: keep the limits, reversed, on a course to the U-turn's room
+        if mem != SAFE_BELOW and mem != SAFE_ABOVE:
+            mem = SAFE_BELOW if yv < mid else SAFE_ABOVE
+        if hi - lo <= 2.0 * r:  # no room for a U-turn anywhere: the corridor's middle
+            return mem, mid
+        return mem, (mid - r if mem == SAFE_BELOW else mid + r)
 
-    return safety
+    @numba.njit(inline="always", **JIT_OPTIONS)
+    def constrain(yv, thw, w, p, mode, alpha_, margin):
+        """The bounds of the mode on ``w``: a joining turn at least ``omega_max |cos theta|``
+        in its direction while heading backward, and the barrier of the limit moved to that
+        the turn keeps (dh/dt >= -alpha h); a safe mode the barrier of the turn to reversed."""
+        w_max = p[1]
+        lo = p[2] + margin
+        hi = p[3] - margin
+        r = p[0] / w_max
+        st = math.sin(thw)
+        ct = math.cos(thw)
+        args = (yv, thw, lo, hi, r, alpha_, w_max)
+        up = st > 1e-12
+        down = st < -1e-12
+        if mode == CLOCKWISE:
+            if ct < 0.0:
+                w = min(w, w_max * ct)
+            if up:
+                w = min(w, b_uf(*args))
+            elif down:
+                w = min(w, b_lr(*args))
+        elif mode == ANTICLOCKWISE:
+            if ct < 0.0:
+                w = max(w, -w_max * ct)
+            if up:
+                w = max(w, b_ur(*args))
+            elif down:
+                w = max(w, b_lf(*args))
+        elif up:
+            w = max(w, b_ur(*args))
+        elif down:
+            w = min(w, b_lr(*args))
+        return w
+
+    return select, constrain
 
 
 @cache
@@ -315,7 +370,7 @@ def _kernel_for(laws: tuple[Controller, ...]):
     @numba.njit(**JIT_OPTIONS)
     def omega_of(ctrl, yv, th, p, mem):
         """(omega, ok, mem): ok is False where the law is undefined (the paper's beyond
-        |theta| = pi/2); mem is the safety filter's enforced barrier, kept across calls."""
+        |theta| = pi/2); mem is the safety filter's mode (:data:`CLOCKWISE`), kept across calls."""
         w_max = p[1]
         thw = math.atan2(math.sin(th), math.cos(th))
         w, ok, mem = dispatch(ctrl, yv, th, thw, p, mem)
@@ -436,3 +491,46 @@ def barrier_values(y_: np.ndarray, theta_: np.ndarray, y_min: float, y_max: floa
 def _barriers_numpy():
     args = (y, theta, d.y_min, d.y_max, d.R)
     return {k: sp.lambdify(args, e, "numpy") for k, e in d.barrier_branches().items()}
+
+
+def reach_set(y_: np.ndarray, theta_: np.ndarray, y_min: float, y_max: float, R: float):
+    r"""Whether each pose can join the line in its direction while keeping the limits (Eq. 10; Section VII).
+
+    A U-turn needs a corridor wider than ``2 R`` (proof ``u_turn``; any admissible path from
+    the reversed heading to the forward one spans at least ``2 R``, proof
+    ``u_turn_span``). So in a corridor wider than ``2 R`` every feasible pose can join (turn
+    to reversed, move to where the U-turn fits, turn round); in a narrower one only those
+    whose turn towards the forward heading, without passing the reversed one, fits: the
+    forward barrier of the limit moved to, ``h_uf >= 0`` for ``sin(theta) > 0`` and
+    ``h_lf >= 0`` for ``sin(theta) < 0``.
+
+    Parameters
+    ----------
+    y_, theta_ : numpy.ndarray
+        Offsets and headings.
+    y_min, y_max : float
+        The lateral limits.
+    R : float
+        The turning radius ``s / omega_max``.
+
+    Returns
+    -------
+    numpy.ndarray
+        bool, the shape of ``y_``: strictly inside the reach set (empty unless
+        ``y_min < 0 < y_max``: the line lies between the limits).
+    """
+    hu, hl = barrier_values(y_, theta_, y_min, y_max, R)
+    feasible = (hu > 0) & (hl > 0) & (y_min < 0.0 < y_max)  # the line must lie inside
+    if y_max - y_min > 2 * R:
+        return feasible
+    hfun = _barriers_numpy()
+    yv = np.asarray(y_, dtype=float)
+    th = np.arctan2(np.sin(theta_), np.cos(theta_))
+    st = np.sin(th)
+    args = (yv, th, y_min, y_max, R)
+    forward = np.where(
+        st > 0,
+        hfun["upper_forward"](*args),
+        np.where(st < 0, hfun["lower_forward"](*args), np.where(np.cos(th) > 0, 1.0, -1.0)),
+    )
+    return feasible & (forward > 0)

@@ -40,6 +40,7 @@ from ..numeric.scenario import Scenario
 from ..records import INTERNAL, Record
 from ..symbolic import directed
 from . import laws, maps
+from .family import FamilyStudy, camera_loop, corridors, run_family
 from .reference import minimum_time
 
 __all__ = [
@@ -75,6 +76,8 @@ class ControllerFigures(Record):
         Whether it is ours.
     converged_fraction : float
         Share of the feasible poses whose run converged without crossing a limit.
+    joined_fraction : float
+        Share of the reach set's poses whose run converged without crossing a limit.
     violations : int
         Feasible poses whose run crossed a limit.
     median_settling_time, worst_settling_time : float or None
@@ -90,6 +93,7 @@ class ControllerFigures(Record):
     name: str
     ours: bool
     converged_fraction: float
+    joined_fraction: float
     violations: int
     median_settling_time: float | None
     worst_settling_time: float | None
@@ -112,6 +116,8 @@ class NoisyFigures(Record):
         Share of the feasible poses whose run ended its record inside the
         band for the whole tail, with no violation (noise keeps a floor, so
         "converged" here means held in the band).
+    joined_fraction : float
+        The same share of the reach set's poses.
     violations : int
         Feasible poses whose run crossed a limit.
     violations_inside_margin : int
@@ -130,6 +136,7 @@ class NoisyFigures(Record):
     name: str
     ours: bool
     in_band_fraction: float
+    joined_fraction: float
     violations: int
     violations_inside_margin: int
     sign_changes: int
@@ -153,10 +160,14 @@ class DirectionStudy(Record):
     u_turn_possible : bool
         Whether the corridor is wider than ``2 R`` (the reversed robot can turn round).
     ours_guarantee : bool
-        Whether each limit is more than ``2 R`` from the line: ours' U-turn
-        towards the line then always has room.
+        Whether each limit is more than ``2 R`` from the line: a U-turn towards the
+        line then has room from every offset (ours needs no such room: it joins from
+        the reach set, moving first to where a U-turn fits).
     feasible_fraction : float
         Share of the grid inside the feasible set.
+    reach_fraction : float
+        Share of the grid inside the reach set (:func:`.laws.reach_set`): the poses that
+        can join the line in its direction while keeping the limits.
     grid : dict
         ``n_y``, ``n_theta``, ``poses``, ``horizon``, ``dt``.
     proofs : list
@@ -172,6 +183,9 @@ class DirectionStudy(Record):
     reference : dict
         The minimum-time reference on a sample: poses, feasible, and ours'
         settling time over the least time (median, worst).
+    family : FamilyStudy or None
+        Every law over the family of corridors, per corridor class (:mod:`.family`), with
+        ``direction.family``.
     loops_per_second : dict
         Throughput of the maps (continuous and camera loops) in this run; not in
         the JSON, which is byte-identical per input (``benchmarks/direction_maps.py``
@@ -184,6 +198,7 @@ class DirectionStudy(Record):
     u_turn_possible: bool
     ours_guarantee: bool
     feasible_fraction: float
+    reach_fraction: float
     grid: dict
     proofs: list
     controllers: tuple
@@ -191,6 +206,7 @@ class DirectionStudy(Record):
     noise: dict
     validation: dict
     reference: dict
+    family: FamilyStudy | None
     loops_per_second: dict = field(metadata=INTERNAL)
     maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
     noisy_maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
@@ -354,7 +370,7 @@ def _check(scenario: Scenario) -> None:
         )
 
 
-def _figures(name, res: maps.MapResult, feas, y_lo, y_hi, s, tol) -> ControllerFigures:
+def _figures(name, res: maps.MapResult, feas, reach, y_lo, y_hi, s, tol) -> ControllerFigures:
     viol = crossed(res, y_lo, y_hi, tol)
     good = (res.outcome == "converged") & ~viol & feas
     ts = res.settling_time[good]
@@ -363,6 +379,7 @@ def _figures(name, res: maps.MapResult, feas, y_lo, y_hi, s, tol) -> ControllerF
         name=name,
         ours=name == "ours",
         converged_fraction=float(good.sum() / max(1, feas.sum())),
+        joined_fraction=float((good & reach).sum() / max(1, reach.sum())),
         violations=int((viol & feas).sum()),
         median_settling_time=float(np.median(ts)) if ts.size else None,
         worst_settling_time=float(ts.max()) if ts.size else None,
@@ -412,13 +429,15 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
     ys, ths, Y, TH = grid_poses(y_lo, y_hi, dr.n_y, dr.n_theta)
     hu, hl = laws.barrier_values(Y, TH, y_lo, y_hi, R)
     feas = (hu > 0) & (hl > 0)
+    reach = laws.reach_set(Y, TH, y_lo, y_hi, R)
     names = laws.controller_names()
     n_ctrl = len(names)
     n = Y.size
     ctrl, starts, pose_id = engine.lane_grid((Y, TH), n_ctrl)
     y0, th0 = starts[:, 0], starts[:, 1]
     total = [0]
-    budget = 2 * n * n_ctrl
+    family_lanes = len(corridors(scenario)) * dr.family_n_y * dr.family_n_theta if dr.family else 0
+    budget = 2 * n_ctrl * (n + family_lanes)
 
     def tick(k):
         total[0] += k
@@ -443,21 +462,14 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
     validation["ok"] = all(v["ok"] for v in validation["controllers"].values())
     depths = {name: v["violation_depth"] for name, v in validation["controllers"].items()}
     rows = engine.per_controller(
-        cont, names, lambda name, r: _figures(name, r, feas, y_lo, y_hi, scenario.s, depths[name])
+        cont,
+        names,
+        lambda name, r: _figures(name, r, feas, reach, y_lo, y_hi, scenario.s, depths[name]),
     )
     # the camera's loop: noise on the two image points, latency, ours with a margin
-    sn = scenario.sensor
-    frame_rate = sn.frame_rate if sn is not None and sn.frame_rate else dr.frame_rate
-    latency = sn.latency_frames if sn is not None else dr.latency_frames
-    noise = sn.noise_px if sn is not None else dr.noise
-    sigma_y = scenario.h * noise / scenario.f / math.sqrt(2)
-    # the heading from two points 2 spacing apart on the floor: sqrt(2) sigma over their distance
-    sigma_th = math.sqrt(2) * noise / (2 * scenario.spacing * scenario.f / scenario.h)
-    margin = 2 * scenario.s * (latency + 1) / frame_rate + 3 * (sigma_y + R * sigma_th)
-    margin = max(margin, dr.margin)
+    settings, margin, noise_info = camera_loop(scenario)
     p_noisy = p.copy()
     p_noisy[laws.param_names().index("margin")] = margin
-    settings = (frame_rate, latency, noise, scenario.spacing, dr.seed)
     t0 = time.perf_counter()
     noisy = maps.run_map(
         ctrl, y0, th0, p_noisy, dr.horizon, sampled=settings, pose_id=pose_id, progress=tick,
@@ -474,6 +486,7 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
             name=name,
             ours=name == "ours",
             in_band_fraction=float((held & ~viol & feas).sum() / max(1, feas.sum())),
+            joined_fraction=float((held & ~viol & reach).sum() / max(1, reach.sum())),
             violations=int((viol & feas).sum()),
             violations_inside_margin=int((viol & feas_m).sum()),
             sign_changes=int(r.flips.sum()),
@@ -487,6 +500,7 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
         scenario, p, ys, ths, y_lo, y_hi, feas.reshape(len(ys), len(ths)), cont, n
     )
     paths = _paths(p, y_lo, y_hi, dr.horizon, dr.dt)
+    family = run_family(scenario, progress=tick, client=client) if dr.family else None
     return DirectionStudy(
         scenario=scenario.name,
         limits={
@@ -501,6 +515,7 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
         u_turn_possible=bool(y_hi - y_lo > 2 * R),
         ours_guarantee=bool(-y_lo > 2 * R and y_hi > 2 * R),
         feasible_fraction=float(feas.mean()),
+        reach_fraction=float(reach.mean()),
         grid={
             "n_y": dr.n_y,
             "n_theta": dr.n_theta,
@@ -511,17 +526,10 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
         proofs=[{"name": q.name, "claim": q.claim, "ok": q.ok} for q in directed.proofs()],
         controllers=rows,
         noisy=noisy_rows,
-        noise={
-            "frame_rate": frame_rate,
-            "latency_frames": latency,
-            "noise": noise,
-            "sigma_y": sigma_y,
-            "sigma_theta": sigma_th,
-            "ours_margin": float(margin),
-            "feasible_inside_margin": int(feas_m.sum()),
-        },
+        noise={**noise_info, "feasible_inside_margin": int(feas_m.sum())},
         validation=validation,
         reference=reference,
+        family=family,
         loops_per_second={
             "continuous": float(len(y0) / t_cont),
             "camera": float(len(y0) / t_noisy),
@@ -717,6 +725,15 @@ def verdicts(study: DirectionStudy) -> list[str]:
         f"{n_best.violations_inside_margin} crossings from inside that margin, "
         f"{n_best.chattering} reversals.",
     ]
+    if study.reach_fraction < study.feasible_fraction:
+        lines.append(
+            f"- The corridor is no wider than 2R: only {pct(study.reach_fraction)} of the poses "
+            f"can join the line in its direction at all (the reach set); ours joins from "
+            f"{pct(ours.joined_fraction)} of them, {best.name} from "
+            f"{pct(best.joined_fraction)}."
+        )
+    if study.family is not None:
+        lines.extend(_family_verdicts(study.family, pct))
     ref = study.reference
     if ref["median_ratio"] is not None:
         lines.append(
@@ -725,4 +742,47 @@ def verdicts(study: DirectionStudy) -> list[str]:
             f"{ref['worst_ratio']:.3g} times at worst (its first arrival in the band against "
             "ours' last exit from it)."
         )
+    return lines
+
+
+def _family_verdicts(fam: FamilyStudy, pct) -> list[str]:
+    """The family's findings: ours and the anchors per corridor class, both loops."""
+    n = sum(c.corridors for c in fam.classes)
+    ours = [c.controllers["ours"] for c in fam.classes]
+    others = [name for name in fam.classes[0].controllers if name != "ours"]
+    worst_other = {
+        name: min(c.controllers[name]["joined_fraction"] for c in fam.classes) for name in others
+    }
+    best = max(others, key=lambda name: worst_other[name])
+    widths = ", ".join(f"{c.width_ratio:g}" for c in fam.classes)
+    lines = [
+        f"- Over a family of {n} corridors (widths {widths} times 2R, the line at "
+        f"{', '.join(f'{v:g}' for v in fam.offsets)} of the width, speeds "
+        f"{', '.join(f'{v:g}' for v in fam.speeds)} m/s, turn limits "
+        f"{', '.join(f'{v:g}' for v in fam.omega_max)} rad/s): ours joins the line from "
+        f"{pct(min(o['joined_fraction'] for o in ours))} of the reach set in every class, with "
+        f"{sum(o['crossings'] for o in ours)} crossings; of the others {best} does best, "
+        f"joining from {pct(worst_other[best])} in its worst class, with "
+        f"{sum(c.controllers[best]['crossings'] for c in fam.classes)} crossings.",
+    ]
+    cam_in = [c.ours_camera_joined_inside_margin for c in fam.classes]
+    short = [c for c in fam.classes if c.ours_camera_joined_inside_margin < 1.0]
+    spread = f"{pct(min(cam_in))} to {pct(max(cam_in))}"
+    if min(cam_in) == max(cam_in):
+        spread = f"{pct(min(cam_in))} in every class"
+    lines.append(
+        f"- In the camera loop ours joins from {spread}"
+        " of the reach set of the corridor narrowed by its margin, with "
+        f"{sum(o['camera_crossings_inside_margin'] for o in ours)} crossings from the poses "
+        f"feasible inside it"
+        + (
+            "; the classes it does not always join ("
+            + ", ".join(f"{c.width_ratio:g}" for c in short)
+            + " times 2R) lose poses only in corridors where the line lies at most "
+            + f"{1000 * max(d['clearance'] for c in short for d in c.ours_camera_short):.3g} mm "
+            "from a narrowed limit (the line in the camera's noise beside the margin)."
+            if short
+            else "."
+        )
+    )
     return lines

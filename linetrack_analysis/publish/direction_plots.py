@@ -17,7 +17,13 @@ from matplotlib.patches import Patch
 from ..direction import laws
 from ..direction.study import DirectionStudy, held_in_band
 
-__all__ = ["direction_figures", "plot_direction_maps", "plot_direction_paths", "plot_offsets"]
+__all__ = [
+    "direction_figures",
+    "plot_direction_maps",
+    "plot_direction_paths",
+    "plot_family",
+    "plot_offsets",
+]
 
 _CATEGORIES = (
     ("outside the feasible set", "0.85"),
@@ -151,6 +157,47 @@ def plot_offsets(study: DirectionStudy) -> Figure:
     return fig
 
 
+def plot_family(study: DirectionStudy) -> Figure:
+    """Each law's joined fraction of the reach set per corridor class, both loops, beside the sets.
+
+    Parameters
+    ----------
+    study : DirectionStudy
+        A finished study with its family (``direction.family``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels (continuous loop, camera loop) over the width in units of ``2 R``.
+    """
+    fam = study.family
+    assert fam is not None
+    ratios = [c.width_ratio for c in fam.classes]
+    x = np.arange(len(ratios))
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, key, title in zip(
+        axes,
+        ("joined_fraction", "camera_joined_fraction"),
+        ("continuous loop", "camera loop (noise, latency)"),
+        strict=True,
+    ):
+        ax.bar(x, [c.feasible_fraction for c in fam.classes], 0.8, color="0.9",
+               label="feasible set / grid")  # fmt: skip
+        ax.bar(x, [c.reach_fraction for c in fam.classes], 0.8, color="0.75",
+               label="reach set / grid")  # fmt: skip
+        for k, name in enumerate(laws.controller_names()):
+            ax.plot(x, [c.controllers[name][key] for c in fam.classes], marker="o", label=name,
+                    **_style(name, k))  # fmt: skip
+        ax.set_xticks(x, [f"{r:g}" for r in ratios])
+        ax.set_xlabel("corridor width / 2R")
+        ax.set_title(title, fontsize="medium")
+        ax.set_ylim(0, 1.02)
+    axes[0].set_ylabel("joined, limits kept: share of the reach set")
+    axes[1].legend(fontsize="small", loc="lower right")
+    return fig
+
+
 def direction_figures(study: DirectionStudy) -> list[tuple[str, Figure]]:
     """Every figure of the study with its file name (the CLI and the report write them).
 
@@ -169,4 +216,4 @@ def direction_figures(study: DirectionStudy) -> list[tuple[str, Figure]]:
         ("direction_maps_camera.png", plot_direction_maps(study, camera=True)),
         ("direction_paths.png", plot_direction_paths(study)),
         ("direction_offsets.png", plot_offsets(study)),
-    ]
+    ] + ([("direction_family.png", plot_family(study))] if study.family is not None else [])

@@ -56,7 +56,20 @@ QUICK = {
         "s": {"values": [0.5, 1.0]},
     },
     "image_frames": 30,
-    "direction.toml": {"direction": {"n_y": 6, "n_theta": 12, "mpc_n_y": 1, "mpc_n_theta": 1}},
+    "direction.toml": {
+        "direction": {
+            "n_y": 6,
+            "n_theta": 12,
+            "mpc_n_y": 1,
+            "mpc_n_theta": 1,
+            "family_widths": [0.75, 1.25],
+            "family_offsets": [0.2],
+            "family_speeds": [0.5],
+            "family_omega_max": [1.25],
+            "family_n_y": 4,
+            "family_n_theta": 8,
+        }
+    },
     "endpoint.toml": {"endpoint": {"n_u": 4, "n_v": 3, "n_theta": 8, "mpc_samples": 1}},
 }
 

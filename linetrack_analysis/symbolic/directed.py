@@ -33,8 +33,12 @@ be kept at all) is :math:`h_u \ge 0, h_l \ge 0` with
 (:func:`barrier_branches`); its boundary is made of max-turn arcs, on which
 :math:`\dot h = 0` at :math:`|\omega| = \omega_{\max}`; a slower turn sweeps
 more (:math:`|dy/d\theta| = s|\sin\theta|/|\omega|`).
-A U-turn moves the robot :math:`2R` sideways (:func:`u_turn_displacement`), so
-the reversed robot can turn round only if the corridor is wider than ``2R``.
+A U-turn moves the robot :math:`2R` sideways (:func:`u_turn_displacement`), and no
+admissible path from the reversed heading to the forward one spans less (proof
+``u_turn_span``), so the reversed robot can turn round only if the corridor is wider than
+``2R``: in a narrower one the **reach set** (the states from which the line can be joined in
+its direction) is smaller than the feasible set, the states whose turn to the forward
+heading without passing the reversed one fits (``..direction.laws.reach_set``).
 
 Controllers (each a function of :math:`(\rho, \varphi)`, i.e. of ``(y, theta)``):
 the paper's law (14); Samson's path-following law; the guiding vector field of
@@ -45,8 +49,9 @@ instead of the wrapped error, so no jump at the reversed heading) under a
 closed-form safety filter on :math:`h_u, h_l`. :func:`proofs` checks each
 claim in sympy, and each claim says what is checked: the invariance of the
 feasible set is checked branch by branch; that the filter's switching between
-branches, and its interplay with the nominal law, neither breaks it nor traps
-the robot is shown by the maps, not proved.
+branches, and its interplay with the nominal law, neither breaks it nor keeps the
+robot from joining the line from the reach set is shown by the maps (over a family
+of corridors, ``..direction.family``), not proved.
 
 It builds on Eqs. (1), (3), (5), (10) and (14); the rest is new.
 
@@ -433,6 +438,29 @@ def proofs() -> tuple[Proof, ...]:
         _is_zero(ut + 2 * R),
         ut,
     )
+    # any admissible path from the reversed heading to the forward one spans 2 R at least:
+    # |dy| >= R |sin theta| |d theta| (slower_turns_sweep_more) over theta in [pi, 2 pi]
+    span = sp.integrate(R * sp.Abs(sp.sin(theta)), (theta, sp.pi, 2 * sp.pi))
+    add(
+        "u_turn_span",
+        "any path with |omega| <= omega_max whose heading goes from pi to 2 pi spans at least "
+        "2 R sideways (the integral of R |sin theta| over [pi, 2 pi]): in a corridor no wider "
+        "than 2 R the reversed robot can never join the line in its direction",
+        _is_zero(span - 2 * R),
+        span,
+    )
+    # the clockwise turn at the rate limit from theta0 in (-pi, 0): down to -pi, then round
+    th = sp.Symbol("th", real=True)
+    dip = sp.integrate(s * sp.sin(th) / -omega_max, (th, theta, -sp.pi)).subs(s, R * omega_max)
+    top = sp.integrate(s * sp.sin(th) / -omega_max, (th, theta, -2 * sp.pi)).subs(s, R * omega_max)
+    add(
+        "clockwise_join",
+        "a clockwise turn at the rate limit from a heading theta in (-pi, 0) first dips "
+        "R (1 + cos theta) (the lower limit's reverse barrier) and ends forward R (1 - cos theta) "
+        "higher (the upper limit's forward barrier): it joins iff h_lr >= 0 and h_uf >= 0",
+        _is_zero(dip + R * (1 + sp.cos(theta))) and _is_zero(top - R * (1 - sp.cos(theta))),
+        f"{sp.simplify(dip)}; {sp.simplify(top)}",
+    )
     br = barrier_branches()
     for key, rate_sign in (
         ("upper_forward", -1),
@@ -587,6 +615,19 @@ def proofs() -> tuple[Proof, ...]:
         "<= k_d + k_e s and gains with k_d + k_e s <= omega_max never saturate",
         _is_zero(sp.Abs(th_d_dot.subs(s, s_pos)) - exact),
         exact,
+    )
+    # ours' safe mode: the same law on the mirror image (y_t - y, theta - pi) tracks the
+    # reversed course pi + atan(k_e (y - y_t)) with the same error dynamics
+    y_t = sp.Symbol("y_t", real=True)
+    mirrored_ours = law("ours").subs({y: y_t - y, theta: theta - sp.pi}, simultaneous=True)
+    err_rev = theta - (sp.pi + sp.atan(k_e * (y - y_t)))
+    e_dot_rev = sp.diff(err_rev, y) * s * sp.sin(theta) + mirrored_ours
+    add(
+        "ours_reversed_course",
+        "ours on the mirror image (y_t - y, theta - pi) tracks the reversed course "
+        "theta_d = pi + atan(k_e (y - y_t)): its error obeys e' = -k_d sin(e), as forward",
+        _is_zero(sp.expand_trig(sp.simplify(e_dot_rev + k_d * sp.sin(err_rev)))),
+        sp.simplify(e_dot_rev),
     )
     J0 = _jacobian_at("ours", {y: 0, theta: 0}).subs(s, s_pos)
     Jpi = _jacobian_at("ours", {y: 0, theta: sp.pi}).subs(s, s_pos)
