@@ -32,7 +32,7 @@ format: setup
 
 # both cores: one pytest worker each, a test file's tests on one worker (module fixtures run once)
 test: setup setup-debian lint
-	$(PY) -m pytest -n auto --dist loadfile
+	$(PY) -m pytest -n auto --dist loadfile --durations=40
 
 report: setup setup-debian
 	$(PY) -m linetrack_analysis.cli report --out reports

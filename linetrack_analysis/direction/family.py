@@ -118,7 +118,8 @@ def corridors(scenario: Scenario) -> list[dict]:
     Returns
     -------
     list of dict
-        ``width_ratio, offset, s, omega_max, R, y_min, y_max`` each, width-major.
+        ``width_ratio, offset, s, omega_max, R, y_min, y_max`` each, width-major (the
+        limits as given: :func:`run_family` takes the tighter of them and the camera's).
     """
     dr = scenario.direction
     out = []
@@ -211,7 +212,7 @@ def run_family(scenario: Scenario, *, progress=None, client=None) -> FamilyStudy
     FamilyStudy
         The verdicts per class.
     """
-    from .study import crossed, grid_poses, held_in_band
+    from .study import crossed, effective_limits, grid_poses, held_in_band
 
     dr = scenario.direction
     names = laws.controller_names()
@@ -221,7 +222,10 @@ def run_family(scenario: Scenario, *, progress=None, client=None) -> FamilyStudy
     runs = []
     for c in corridors(scenario):
         sc = _variant(scenario, c)
-        lo, hi, R = c["y_min"], c["y_max"], c["R"]
+        # with a [sensor], the camera's own bound on |y| may be the tighter limit
+        lo, hi = effective_limits(sc)
+        c = {**c, "y_min": lo, "y_max": hi}
+        R = c["R"]
         p = laws.parameters(sc, lo, hi)
         _, _, Y, TH = grid_poses(lo, hi, dr.family_n_y, dr.family_n_theta)
         hu, hl = laws.barrier_values(Y, TH, lo, hi, R)
