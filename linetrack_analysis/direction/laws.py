@@ -37,10 +37,10 @@ from __future__ import annotations
 import math
 from functools import cache
 
-import numba
 import numpy as np
 import sympy as sp
 
+from ..numeric.jit import njit
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
 from ..numeric.slots import lambdify_slots, layout, slot_values
@@ -147,7 +147,7 @@ def parameters(scenario: Scenario, y_min: float, y_max: float) -> np.ndarray:
 
 
 def _jit(fn):
-    return numba.njit(**JIT_OPTIONS)(fn)
+    return njit(**JIT_OPTIONS)(fn)
 
 
 @cache
@@ -195,7 +195,7 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
 
     if c.at_barrier == "clip":
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def evaluate(yv, a, p):
             bb = p[3] if yv >= 0.0 else -p[2]
             if abs(yv) >= bb:  # at or past the barrier: the clipped law's limit there
@@ -204,7 +204,7 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
 
     else:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def evaluate(yv, a, p):
             return law(yv, a, p), False
 
@@ -212,7 +212,7 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
         i_alpha, i_margin = (slot[par.name] for par in c.engine_parameters)
         select, constrain = safety
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def guard(yv, thw, w, p, mem):
             mode, y_t = select(yv, thw, w, p, mem, p[i_margin])
             if mode == SAFE_BELOW or mode == SAFE_ABOVE:
@@ -222,13 +222,13 @@ def _branch(c: Controller, layout: tuple[str, ...], safety):
 
     else:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def guard(yv, thw, w, p, mem):
             return w, mem
 
     half_plane = c.domain == "half_plane"
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def branch(yv, th, thw, p, mem):
         if half_plane and abs(thw) >= 0.5 * math.pi - p[i_dm]:
             return 0.0, False, mem
@@ -246,14 +246,14 @@ def _chain(branches):
     head = branches[0]
     if len(branches) == 1:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def dispatch(ctrl, yv, th, thw, p, mem):
             return head(yv, th, thw, p, mem)
 
         return dispatch
     rest = _chain(branches[1:])
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def dispatch(ctrl, yv, th, thw, p, mem):
         if ctrl == 0:
             return head(yv, th, thw, p, mem)
@@ -277,7 +277,7 @@ def _safety_filter():
     h_uf, h_ur = c["h_upper_forward"], c["h_upper_reverse"]
     h_lf, h_lr = c["h_lower_forward"], c["h_lower_reverse"]
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def joinable(clockwise, st, hcw, hccw, hur, hlr, thr):
         """Whether a max-rate turn in that direction reaches the forward heading inside the
         limits: clockwise, the top of the turn (h_cw) and, from sin(theta) < 0, the dip
@@ -286,7 +286,7 @@ def _safety_filter():
             return hcw >= thr and (st >= 0.0 or hlr >= thr)
         return hccw >= thr and (st <= 0.0 or hur >= thr)
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def select(yv, thw, w, p, mem, margin):
         """The mode (see :data:`CLOCKWISE`) and, in a safe mode, the offset of the reversed
         course it follows. Heading forward the turn is the one towards the line's direction
@@ -324,7 +324,7 @@ def _safety_filter():
             return mem, mid
         return mem, (mid - r if mem == SAFE_BELOW else mid + r)
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def constrain(yv, thw, w, p, mode, alpha_, margin):
         """The bounds of the mode on ``w``: a joining turn at least ``omega_max |cos theta|``
         in its direction while heading backward, and the barrier of the limit moved to that
@@ -367,7 +367,7 @@ def _kernel_for(laws: tuple[Controller, ...]):
     safety = _safety_filter()
     dispatch = _chain([_branch(c, layout, safety) for c in laws])
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def omega_of(ctrl, yv, th, p, mem):
         """(omega, ok, mem): ok is False where the law is undefined (the paper's beyond
         |theta| = pi/2); mem is the safety filter's mode (:data:`CLOCKWISE`), kept across calls."""

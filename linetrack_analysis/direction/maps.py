@@ -51,6 +51,7 @@ from ..numeric import dop853, rodas
 from ..numeric import maps as engine
 from ..numeric.batch import ROOT_ITERATIONS, ROOT_XTOL, SLOPE_SAFETY
 from ..numeric.counter_noise import normal
+from ..numeric.jit import njit
 from ..numeric.maps import SCAN, heading_peak, hermite_extremes
 from ..numeric.outcome import Outcome, classify_peaks_batch, unsettled_batch
 from ..numeric.rodas import JIT_OPTIONS
@@ -90,12 +91,12 @@ def _kernels():
 def _kernels_for(omega_of):
     points = laws.compiled()["points"]
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def amplitude(yv, th, band_y, band_th):
         thw = math.atan2(math.sin(th), math.cos(th))
         return max(abs(yv) / band_y, abs(thw) / band_th)
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def record(peaks, k, t, yv, th, band_y, band_th, last_out, tail0, wlen):
         """After a step to time t: the last time outside the band, and the tail's window peaks."""
         a = amplitude(yv, th, band_y, band_th)
@@ -106,7 +107,7 @@ def _kernels_for(omega_of):
             peaks[k, j] = max(peaks[k, j], a)
         return last_out
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def store(out_f, out_i, k, yv, th, last_out, w_peak, lo, hi, status, flips, big, steps):
         out_f[k, 0] = yv
         out_f[k, 1] = th
@@ -119,7 +120,7 @@ def _kernels_for(omega_of):
         out_i[k, 2] = big
         out_i[k, 3] = steps
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def rhs(yv, th, c, p, mem):
         """Eq. (10) with the law, its memory held (NaN where the law is undefined)."""
         w, ok, _ = omega_of(c, yv, th, p, mem)
@@ -129,14 +130,14 @@ def _kernels_for(omega_of):
 
     dstep, dcoef = dop853.make_dop853_step(rhs, "c, p, mem")
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def at(x, ya, yb, F):
         """The step's dense output at the fraction x."""
         za = dop853.dense(x, ya, F[0], F[1], F[2], F[3], F[4], F[5], F[6])
         zb = dop853.dense(x, yb, F[7], F[8], F[9], F[10], F[11], F[12], F[13])
         return za, zb
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def probe(x, ya, yb, F, which, s, band_y, band_th):
         """0: the rate of y (an extremum of y); 1: the amplitude less 1 (the band's edge)."""
         za, zb = at(x, ya, yb, F)
@@ -144,7 +145,7 @@ def _kernels_for(omega_of):
             return s * math.sin(zb), za, zb
         return amplitude(za, zb, band_y, band_th) - 1.0, za, zb
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def root(ya, yb, F, which, lo, glo, hi, ghi, s, band_y, band_th):
         """A zero of :func:`probe` in [lo, hi] (glo nonzero, ghi of the other sign or zero):
         Illinois regula falsi on the dense output. Returns the fraction and the state there."""
@@ -171,7 +172,7 @@ def _kernels_for(omega_of):
                 break
         return x, za, zb
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def lane_continuous(
         k, ctrl, y0, th0, p, horizon, t0, rtol, atol, max_steps, band_y, band_th, out_f, out_i,
         peaks, carry_f, carry_i,
@@ -308,7 +309,7 @@ def _kernels_for(omega_of):
         carry_f[k, 6], carry_f[k, 7] = hstep, 1.0 if rejected else 0.0
         carry_i[k, 0], carry_i[k, 1] = mem, status
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def continuous(
         ctrl, y0, th0, p, horizon, t0, rtol, atol, max_steps, band_y, band_th, out_f, out_i,
         peaks, carry_f, carry_i,
@@ -319,7 +320,7 @@ def _kernels_for(omega_of):
                 out_f, out_i, peaks, carry_f, carry_i,
             )  # fmt: skip
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def sampled(
         ctrl, y0, th0, lane_id, p, horizon, period, latency, noise, spacing, seed,
         band_y, band_th, out_f, out_i, peaks, carry_f, carry_i, start,

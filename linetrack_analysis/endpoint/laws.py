@@ -32,10 +32,10 @@ from __future__ import annotations
 import math
 from functools import cache
 
-import numba
 import numpy as np
 import sympy as sp
 
+from ..numeric.jit import njit
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.scenario import Scenario
 from ..numeric.slots import lambdify_slots, layout, slot_values
@@ -143,14 +143,14 @@ def parameters(scenario: Scenario, rect: tuple[float, float, float, float]) -> n
     return np.array(slot_values(_slots(laws), laws, base, tables))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def _sinc(z):
     return 1.0 - z * z / 6.0 if abs(z) < 1e-6 else math.sin(z) / z
 
 
 def _compile(args, exprs):
     fn = sp.lambdify(args, exprs, modules=[{"sinc": _sinc}, "math"], cse=True)
-    return numba.njit(**JIT_OPTIONS)(fn)
+    return njit(**JIT_OPTIONS)(fn)
 
 
 @cache
@@ -180,7 +180,7 @@ def compiled():
     }
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def _wrap(a):
     return math.atan2(math.sin(a), math.cos(a))
 
@@ -196,31 +196,31 @@ def _feature(symbol: sp.Symbol, name: str):
         )
     if which == "e":
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def fe(e, a_, al, th, pp):
             return e
 
     elif which == "alpha":
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def fe(e, a_, al, th, pp):
             return a_
 
     elif which == "beta":
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def fe(e, a_, al, th, pp):
             return _wrap(-th - a_)
 
     elif which == "theta_A":
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def fe(e, a_, al, th, pp):
             return _wrap(al + th)
 
     else:  # sigma
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def fe(e, a_, al, th, pp):
             return 1.0 if pp >= 0.0 else -1.0
 
@@ -238,13 +238,13 @@ def _branch(c: Controller, layout: tuple[str, ...]):
     )
     f1, f2, f3 = (_feature(x, c.name) for x in c.features)
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def evaluate(e, a_, al, th, pp, prm):
         return law(f1(e, a_, al, th, pp), f2(e, a_, al, th, pp), f3(e, a_, al, th, pp), prm)
 
     if c.reverse_when_behind:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def branch(e, al, th, pp, prm, mem, update):
             if mem == 0:
                 mem = MEM_FORWARD if abs(al) <= 0.5 * math.pi else MEM_BACKWARD
@@ -264,7 +264,7 @@ def _branch(c: Controller, layout: tuple[str, ...]):
         )
         i_r = slot[c.engine_parameters[0].name]
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def branch(e, al, th, pp, prm, mem, update):
             if mem == 0:
                 mem = MEM_APPROACH
@@ -286,7 +286,7 @@ def _branch(c: Controller, layout: tuple[str, ...]):
 
     else:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def branch(e, al, th, pp, prm, mem, update):
             s, w = evaluate(e, al, al, th, pp, prm)
             return s, w, mem
@@ -298,14 +298,14 @@ def _chain(branches):
     head = branches[0]
     if len(branches) == 1:
 
-        @numba.njit(inline="always", **JIT_OPTIONS)
+        @njit(inline="always", **JIT_OPTIONS)
         def dispatch(ctrl, e, al, th, pp, prm, mem, update):
             return head(e, al, th, pp, prm, mem, update)
 
         return dispatch
     rest = _chain(branches[1:])
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def dispatch(ctrl, e, al, th, pp, prm, mem, update):
         if ctrl == 0:
             return head(e, al, th, pp, prm, mem, update)
@@ -319,7 +319,7 @@ def _kernel_for(laws: tuple[Controller, ...]):
     layout = tuple(name for name, _ in _slots(laws))
     dispatch = _chain([_branch(c, layout) for c in laws])
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def inputs(ctrl, pp, qq, phi, prm, mem, update):
         e = math.sqrt(pp * pp + qq * qq)
         al = math.atan2(-qq, pp) if e > 0.0 else 0.0

@@ -44,6 +44,7 @@ from ..numeric import dop853, rodas
 from ..numeric import maps as engine
 from ..numeric.batch import ROOT_ITERATIONS, ROOT_XTOL, SLOPE_SAFETY
 from ..numeric.counter_noise import normal
+from ..numeric.jit import njit
 from ..numeric.maps import SCAN, heading_peak, hermite_extremes
 from ..numeric.rodas import JIT_OPTIONS
 from ..numeric.status import MAP_CODES, Status
@@ -71,19 +72,19 @@ def _kernels():
 
 @cache
 def _kernels_for(inputs):
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def margin(pp, qq, prm):
         """Signed distance of E inside the image rectangle (negative: outside)."""
         return min(pp - prm[3], prm[4] - pp, qq - prm[5], prm[6] - qq)
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def parked(pp, qq, th, park_e, park_th):
         return (
             pp * pp + qq * qq < park_e * park_e
             and abs(math.atan2(math.sin(th), math.cos(th))) < park_th
         )
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def store(
         out_f, out_i, k, pp, qq, th, last_out, peak_s, peak_w, path, low, status, rev, mem, steps
     ):
@@ -100,7 +101,7 @@ def _kernels_for(inputs):
         out_i[k, 2] = mem
         out_i[k, 3] = steps
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def keep(
         carry_f, carry_i, k, a, b, th, last_out, peak_s, peak_w, path, low, mem, status, sign, rev
     ):
@@ -118,7 +119,7 @@ def _kernels_for(inputs):
         carry_i[k, 2] = sign
         carry_i[k, 3] = rev
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def reversal(s, last_sign, rev, thr):
         if abs(s) > thr:
             sg = 1 if s > 0 else -1
@@ -127,14 +128,14 @@ def _kernels_for(inputs):
             last_sign = sg
         return last_sign, rev
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def park_amplitude(pp, qq, th, park_e, park_th):
         """Below 1 exactly where the run is parked (:func:`parked`)."""
         return max(
             math.hypot(pp, qq) / park_e, abs(math.atan2(math.sin(th), math.cos(th))) / park_th
         )
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def rhs(pp, qq, th, _path, ctrl, prm, mem):
         """Eq. (10) in the features with the law, its memory held, and the path's rate |s|."""
         s_, w_, _ = inputs(ctrl, pp, qq, th, prm, mem, False)
@@ -142,7 +143,7 @@ def _kernels_for(inputs):
 
     dstep, dcoef = dop853.make_dop853_step(rhs, "ctrl, prm, mem", "abcd")
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def at(x, ya, yb, yc, yd, F):
         """The step's dense output at the fraction x."""
         return (
@@ -152,7 +153,7 @@ def _kernels_for(inputs):
             dop853.dense(x, yd, F[21], F[22], F[23], F[24], F[25], F[26], F[27]),
         )
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def probe(x, ya, yb, yc, F, which, prm, park_e, park_th, fov_tol):
         """0..3: p, -p, q, -q; 4: the margin plus fov_tol; 5: the park amplitude less 1."""
         za, zb, zc, _ = at(x, ya, yb, yc, 0.0, F)
@@ -168,7 +169,7 @@ def _kernels_for(inputs):
             return margin(za, zb, prm) + fov_tol
         return park_amplitude(za, zb, zc, park_e, park_th) - 1.0
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def root(ya, yb, yc, F, which, lo, glo, hi, ghi, prm, park_e, park_th, fov_tol):
         """A zero of :func:`probe` in [lo, hi] (glo nonzero, ghi of the other sign or zero):
         Illinois regula falsi on the dense output."""
@@ -195,7 +196,7 @@ def _kernels_for(inputs):
                 break
         return x
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def least(ya, yb, yc, F, which, lo, hi, prm):
         """The least of :func:`probe` (0..3) on [lo, hi] by golden-section search, and where."""
         g = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -216,7 +217,7 @@ def _kernels_for(inputs):
                 break
         return (f1, x1) if f1 < f2 else (f2, x2)
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def lane_continuous(
         k, ctrl, p0, q0, th0, prm, horizon, t0, rtol, atol, max_steps, park_e, park_th, fov_tol,
         out_f, out_i, carry_f, carry_i,
@@ -402,7 +403,7 @@ def _kernels_for(inputs):
         carry_f[k, 8] = hstep  # the continuous loop's next step (the camera's buffer otherwise)
         carry_f[k, 9] = 1.0 if rejected else 0.0
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def continuous(
         ctrl, p0, q0, th0, prm, horizon, t0, rtol, atol, max_steps, park_e, park_th, fov_tol,
         out_f, out_i, carry_f, carry_i,
@@ -413,13 +414,13 @@ def _kernels_for(inputs):
                 fov_tol, out_f, out_i, carry_f, carry_i,
             )  # fmt: skip
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def seen(x, y, th, px, py):
         """A floor point's (p, q): ahead of and to the right of the robot at (x, y, theta)."""
         dx, dy = px - x, py - y
         return dx * math.cos(th) + dy * math.sin(th), dx * math.sin(th) - dy * math.cos(th)
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def sampled(
         ctrl, p0, q0, th0, lane_id, prm, horizon, period, latency, noise_px, line_length, seed,
         park_e, park_th, fov_tol, out_f, out_i, carry_f, carry_i, start,

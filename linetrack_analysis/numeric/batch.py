@@ -62,6 +62,7 @@ from ..symbolic import geometry, kinematics
 from ..symbolic.controllers import Controller
 from ..symbolic.symbols import K1, K2, K3, c1, c3, f, h, omega, s
 from . import dop853, rodas
+from .jit import njit
 from .linear_forms import line_law
 from .rodas import JIT_OPTIONS
 from .status import BATCH_CODES, Status
@@ -169,7 +170,7 @@ _D = sp.Symbol("d", positive=True)
 
 def _compiled(expr_tuple: tuple[sp.Expr, ...]):
     fn = sp.lambdify(_ARGS, expr_tuple, "math", cse=True)
-    return numba.njit(**JIT_OPTIONS)(fn)
+    return njit(**JIT_OPTIONS)(fn)
 
 
 def _sign(v):
@@ -230,11 +231,11 @@ def _kernel(law: Controller):
     if y_at_zero.has(c1, c3) or sp.simplify(y_expr**2 * (1 + c1**2) - (y_at_zero * c3) ** 2) != 0:
         raise AssertionError(f"y = {y_expr} is not y(0, c3) / sqrt(1 + c1^2), linear in c3")
     y_scale_fn = _compiled((sp.Abs(y_at_zero),))
-    points_fn = numba.njit(**JIT_OPTIONS)(
+    points_fn = njit(**JIT_OPTIONS)(
         sp.lambdify((c1, c3, f, h, _D), image_points_of_coefficients(), "math", cse=True)
     )
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def in_view(ya, yb, p, cfg):
         """Both points of Eq. (6) inside the image rectangle."""
         pu1, pv1, pu2, pv2 = points_fn(ya, yb, p[3], p[4], cfg.spacing)
@@ -246,11 +247,11 @@ def _kernel(law: Controller):
         )
 
     step = rodas.make_rodas4_step(rhs_fn, jac_fn)
-    sign = numba.njit(**JIT_OPTIONS)(_sign)
+    sign = njit(**JIT_OPTIONS)(_sign)
     c1_limit = 1.0 / math.tan(get_default("model.domain_margin"))  # a compile-time constant
     hermite, hermite_span, hermite_zero = rodas.hermite, rodas.hermite_span, rodas.hermite_zero
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def start_extrema(ya, yb, p):
         """The extrema at t = 0 and the signs that "crossing zero" is measured against."""
         (yv,) = y_fn(ya, yb, p[0], p[1], p[2], p[3], p[4], p[5])
@@ -258,7 +259,7 @@ def _kernel(law: Controller):
         ext = (abs(ya), abs(yb), abs(yv), abs(w), 0.0, 0.0, 0.0)
         return ext, (sign(ya), sign(yb), sign(yv))
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def track_extrema(ext, signs, seg, p):
         """Update peaks and zero crossings with one accepted step (between steps too)."""
         peak1, peak3, peaky, peakw, cross1, cross3, crossy = ext
@@ -291,7 +292,7 @@ def _kernel(law: Controller):
             peakw = max(peakw, abs(wv))
         return peak1, peak3, peaky, peakw, cross1, cross3, crossy
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def dense_output(traj, t_out, iout, t, t_new, seg):
         """Write the step's interpolant at the output times it covers; the next output index."""
         hh = seg[8]
@@ -302,7 +303,7 @@ def _kernel(law: Controller):
             iout += 1
         return iout
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def settling_time(band, outside, exit_t, exit_seg):
         """The last entry into the band, refined in its step; -1 if outside at the end."""
         if band == 0.0:
@@ -313,7 +314,7 @@ def _kernel(law: Controller):
             return 0.0
         return exit_t + rodas.band_entry(exit_seg, band) * exit_seg[8]
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def lane(p, c0, cfg, t_out, traj, met):
         """Integrate one loop; its metrics go into ``met`` (and its trajectory into ``traj``)."""
         ya, yb = c0[0], c0[1]
@@ -390,7 +391,7 @@ def _kernel(law: Controller):
     no_dense = (0.0,) * 14
     no_stages = (0.0,) * (int(dop853.dop853_tableau()["stages"]) + 1)  # Ka: 12 stages + end
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def dense_at(x, ya, yb, F):
         """Both components of a DOP853 step's dense output at the fraction ``x``."""
         return (
@@ -398,7 +399,7 @@ def _kernel(law: Controller):
             dense(x, yb, F[7], F[8], F[9], F[10], F[11], F[12], F[13]),
         )
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def probe(x, ya, yb, F, kind, p, band):
         """The signed quantity whose zero :func:`step_root` finds, at the fraction ``x``.
 
@@ -417,7 +418,7 @@ def _kernel(law: Controller):
             g = max(abs(za), abs(zb)) - band
         return g, za, zb
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def step_root(ya, yb, F, kind, lo, glo, hi, ghi, p, band):
         """A zero of :func:`probe` in ``[lo, hi]`` (``glo`` nonzero, ``ghi`` of the other sign or 0).
 
@@ -448,7 +449,7 @@ def _kernel(law: Controller):
                 break
         return x, za, zb
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def track_extrema_dop(ext, signs, ya, yb, fa, fb, wd0, na, nb, nfa, nfb, step, p, band):
         """Update peaks and zero crossings with one accepted DOP853 step.
 
@@ -531,7 +532,7 @@ def _kernel(law: Controller):
             peakw = max(peakw, abs(wv))
         return (peak1, peak3, peaky, peakw, cross1, cross3, crossy), last_out, wd1
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def lane_dop(p, c0, cfg, t_out, traj, met):
         """Integrate one non-stiff loop with DOP853; the same outputs as :func:`lane`."""
         rtol, atol = cfg.rtol * cfg.explicit_rtol_factor, cfg.atol * cfg.explicit_rtol_factor
@@ -636,7 +637,7 @@ def _kernel(law: Controller):
         met[_I_FINAL_C1] = ya
         met[_I_FINAL_C3] = yb
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def run(params, c0, cfg, t_out, traj, met, explicit):
         for i in numba.prange(params.shape[0]):
             if explicit[i]:

@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from .jit import njit
 from .rodas import JIT_OPTIONS
 
 __all__ = ["mix", "normal"]
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def mix(z):
     """SplitMix64's finaliser: a 64-bit hash of ``z`` (no equation).
 
@@ -37,7 +37,7 @@ def mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def normal(seed, lane, frame, coord):
     """A standard normal draw keyed by ``(seed, lane, frame, coord)`` (no equation).
 

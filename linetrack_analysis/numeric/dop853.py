@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from .jit import njit
 from .rodas import JIT_OPTIONS
 
 __all__ = [
@@ -162,11 +162,11 @@ def make_dop853_step(rhs, args: str = "p0, p1, p2, p3, p4, p5", components: str 
     namespace = {"rhs": rhs}
     exec(compile("\n".join(lines), "<dop853 step>", "exec"), namespace)  # our own generated source
     # the step is inlined into its caller (numba IR): no 26-float tuple crosses a call
-    step = numba.njit(inline="always", **JIT_OPTIONS)(namespace["step"])
-    return step, numba.njit(**JIT_OPTIONS)(namespace["coefficients"])
+    step = njit(inline="always", **JIT_OPTIONS)(namespace["step"])
+    return step, njit(**JIT_OPTIONS)(namespace["coefficients"])
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def dense(x, y0, F0, F1, F2, F3, F4, F5, F6):
     """A step's 7th-order dense output at the fraction ``x`` (DOP853 on Eqs. 11 + 14).
 
@@ -199,7 +199,7 @@ def dense(x, y0, F0, F1, F2, F3, F4, F5, F6):
     return y0 + y
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def error_norm(e5a, e5b, e3a, e3b, ya, yb, na, nb, h, rtol, atol):
     """DOP853's combined error norm of a step (on Eqs. 11 + 14), as in ``dop853.f``.
 
@@ -233,7 +233,7 @@ def error_norm(e5a, e5b, e3a, e3b, ya, yb, na, nb, h, rtol, atol):
     return abs(h) * q5 / math.sqrt(2.0 * (q5 + 0.01 * q3))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def accepted_step_ratio(err):
     """The next step over this one after an accepted DOP853 step (on Eqs. 11 + 14).
 
@@ -257,7 +257,7 @@ def accepted_step_ratio(err):
     return min(FAC_MAX, max(FAC_MIN, SAFETY * err**ERROR_EXPONENT))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def rejected_step_ratio(err):
     """The retried step over the rejected one (DOP853 on Eqs. 11 + 14).
 
@@ -279,7 +279,7 @@ def rejected_step_ratio(err):
     return max(FAC_MIN, SAFETY * err**ERROR_EXPONENT)
 
 
-@numba.njit(inline="always", **JIT_OPTIONS)
+@njit(inline="always", **JIT_OPTIONS)
 def rise_bound(y0, y1, K, h, up, safety):
     """An upper bound of ``c`` (``up``) or of ``-c`` over one DOP853 step of Eqs. (11) + (14).
 

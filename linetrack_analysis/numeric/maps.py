@@ -42,10 +42,10 @@ from dataclasses import dataclass, fields
 from importlib import import_module
 from typing import Any
 
-import numba
 import numpy as np
 
 from ..defaults import get_default
+from .jit import njit
 from .outcome import look_longer_lanes
 from .rodas import JIT_OPTIONS
 
@@ -72,7 +72,7 @@ __all__ = [
 SCAN = 8
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def hermite_extremes(ya, yb, ma, mb, lo, hi):
     """Extremes of a step's cubic Hermite interpolant, with ``lo``, ``hi`` (a map's screen; Eq. 10).
 
@@ -127,7 +127,7 @@ def hermite_extremes(ya, yb, ma, mb, lo, hi):
     return lo, hi
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def heading_peak(lo, hi):
     """The largest wrapped ``|theta|`` over the headings ``[lo, hi]`` (a map's screen; Eq. 10).
 

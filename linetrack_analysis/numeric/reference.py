@@ -37,6 +37,7 @@ import numpy as np
 from ..defaults import get_default
 from ..symbolic.controllers import Controller
 from . import batch
+from .jit import njit
 from .linear_forms import line_law
 from .rodas import JIT_OPTIONS
 
@@ -62,7 +63,7 @@ def _dop853_kernel(law: Controller):
     te5 = np.ascontiguousarray(coef.E5)
     rhs, _ = batch.closed_loop_functions(law)
 
-    @numba.njit(**JIT_OPTIONS)
+    @njit(**JIT_OPTIONS)
     def lane(p, c0, t_out, rtol, atol, max_steps, traj):
         ka = np.zeros(stages + 1)
         kb = np.zeros(stages + 1)
@@ -125,7 +126,7 @@ def _dop853_kernel(law: Controller):
                 t += hcur
         return _OK, nsteps
 
-    @numba.njit(parallel=True, **JIT_OPTIONS)
+    @njit(parallel=True, **JIT_OPTIONS)
     def run(params, c0, t_out, rtol, atol, max_steps, traj, status, steps):
         for i in numba.prange(params.shape[0]):
             status[i], steps[i] = lane(params[i], c0[i], t_out, rtol, atol, max_steps, traj[i])

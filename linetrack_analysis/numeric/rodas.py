@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from .jit import njit
 
 __all__ = [
     "BISECTION_ITERATIONS",
@@ -50,7 +51,7 @@ __all__ = [
 
 #: numba options of every kernel function: fused multiply-add and reciprocals,
 #: no reassociation; NaN and infinity are kept (they are detected, not assumed away).
-JIT_OPTIONS = {"cache": False, "error_model": "numpy", "fastmath": {"contract", "arcp"}}
+JIT_OPTIONS = {"error_model": "numpy", "fastmath": {"contract", "arcp"}}
 #: Safety factor of the step-size controller.
 SAFETY = 0.9
 #: Smallest ratio of a new step to the last one.
@@ -117,7 +118,7 @@ def rodas4_tableau() -> dict[str, np.ndarray]:
     return {"gamma": np.array(0.25), "a": a, "c": c, "m": m, "m_hat": m_hat}
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def hermite(s, y0, f0, y1, f1, h):
     """The cubic Hermite interpolant of a step of Eqs. (11) + (14) at the fraction ``s``.
 
@@ -150,7 +151,7 @@ def hermite(s, y0, f0, y1, f1, h):
     )
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def hermite_span(y0, f0, y1, f1, h):
     """The smallest and largest value of a step's cubic Hermite interpolant (Eqs. 11 + 14 between steps).
 
@@ -195,7 +196,7 @@ def hermite_span(y0, f0, y1, f1, h):
     return lo, hi
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def hermite_zero(y0, f0, y1, f1, h):
     """Where a step's interpolant crosses zero, by bisection (Eqs. 11 + 14 between steps).
 
@@ -227,7 +228,7 @@ def hermite_zero(y0, f0, y1, f1, h):
     return 0.5 * (lo + hi)
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def band_entry(seg, band):
     """When a step enters the band ``max(|a|, |b|) <= band``, by bisection (settling of Eqs. 11 + 14).
 
@@ -263,7 +264,7 @@ def band_entry(seg, band):
     return hi
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def error_norm(ea, eb, ya, yb, na, nb, rtol, atol):
     """The weighted RMS norm of a step's error estimate (RODAS4 on Eqs. 11 + 14).
 
@@ -292,7 +293,7 @@ def error_norm(ea, eb, ya, yb, na, nb, rtol, atol):
     return math.sqrt(0.5 * ((ea / sa) ** 2 + (eb / sb) ** 2))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def initial_step(ya, yb, fa, fb, rtol, atol, t_end):
     """The first step size (Hairer and Wanner's heuristic, simplified), for Eqs. (11) + (14).
 
@@ -329,7 +330,7 @@ def initial_step(ya, yb, fa, fb, rtol, atol, t_end):
     return min(h, t_end)
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def accepted_step_ratio(err):
     """The next step over this one after an accepted step (RODAS4 on Eqs. 11 + 14).
 
@@ -353,7 +354,7 @@ def accepted_step_ratio(err):
     return min(FAC_MAX, max(FAC_MIN, fac))
 
 
-@numba.njit(**JIT_OPTIONS)
+@njit(**JIT_OPTIONS)
 def rejected_step_ratio(err):
     """The retried step over the rejected one (RODAS4 on Eqs. 11 + 14).
 
@@ -398,7 +399,7 @@ def make_rodas4_step(rhs, jac):
     te = tab["m"] - tab["m_hat"]
     stages = ta.shape[0]
 
-    @numba.njit(inline="always", **JIT_OPTIONS)
+    @njit(inline="always", **JIT_OPTIONS)
     def step(ya, yb, fa, fb, p, h, ua, ub):
         p0, p1, p2, p3, p4, p5 = p[0], p[1], p[2], p[3], p[4], p[5]
         j00, j01, j10, j11 = jac(ya, yb, p0, p1, p2, p3, p4, p5)

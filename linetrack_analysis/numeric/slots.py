@@ -12,10 +12,10 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numba
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from .jit import njit
 from .rodas import JIT_OPTIONS
 
 __all__ = ["SlotPrinter", "lambdify_slots", "layout", "slot_values"]
@@ -100,7 +100,7 @@ def lambdify_slots(
     printer = SlotPrinter(slots, user_functions={k: k for k in functions})
     modules = [functions, "math"] if functions else "math"
     fn = sp.lambdify((*features, sp.Symbol("p")), expr, modules=modules, cse=cse, printer=printer)
-    return numba.njit(**JIT_OPTIONS)(fn)
+    return njit(**JIT_OPTIONS)(fn)
 
 
 def layout(laws: Sequence[Any], base: Sequence[str], tail: Mapping[str, str] | None = None):

@@ -245,6 +245,7 @@ def _barrier_rate(hb: sp.Expr) -> sp.Expr:
     return sp.diff(hb, y) * s * sp.sin(theta) + sp.diff(hb, theta) * omega
 
 
+@derivation
 def filter_bound(branch: str) -> sp.Expr:
     r"""The safety filter's bound on :math:`\omega` for one barrier branch (Eq. 10).
 

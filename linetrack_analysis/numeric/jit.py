@@ -1,0 +1,385 @@
+"""Compiled kernels kept on disk between processes, keyed by what they are compiled from (no equation).
+
+Every kernel of the package is a numba function, and most are *closures*: a law's
+``lambdify``-ed expressions, its slots, the integrator's tableau and the study's settings are
+captured when the kernel is built. numba's own ``cache=True`` cannot keep such functions
+between processes: it keys a closure by a pickle of its cells, and a pickled numba function
+carries a fresh random id in every process, so the key never matches (and a function
+``lambdify`` generated has no source file at all). Every process (a command, a notebook's
+kernel, a test worker, a Dask worker) therefore compiled the same kernels again, for about
+50 s.
+
+:func:`njit` is ``numba.njit`` with a cache of its own, :class:`KeyedCache`:
+
+- the **key** is a SHA-256 of a canonical picture of the function (:func:`picture`): its
+  byte code, constants and names; the value of every global it reads and every cell of its
+  closure, recursively (a numba function by its own picture and options, a number or string
+  by its ``repr``, an array by its dtype, shape and bytes, a module or builtin by its name);
+  the package's sources (:func:`..symbolic.cache.source_digest`), numba's version and the
+  compile target (the CPU and its features), and the call's signature. A value with no
+  canonical picture (one whose ``repr`` names a memory address) makes the function
+  uncacheable: it is compiled, as before, and nothing is written;
+- each **entry** is one file holding its key and a SHA-256 of its payload. An entry whose
+  header, key or checksum does not match, or whose payload does not load, is removed and the
+  function compiled again: a corrupt cache costs time, never a wrong kernel;
+- an entry is written to a temporary file and renamed into place, so concurrent processes
+  (``pytest -n``, Dask workers) never read half an entry.
+
+The entries live in ``<cache folder>/numba-<version>/`` (:func:`..symbolic.cache.folder`,
+``LINETRACK_CACHE``); ``off`` turns this cache off together with the derivations'.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import re
+import sys
+import tempfile
+import types
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+from numba.core import serialize, sigutils
+from numba.core.caching import _Cache
+from numba.core.compiler import CompileResult
+from numba.core.dispatcher import Dispatcher
+
+from ..symbolic.cache import folder, source_digest
+
+__all__ = ["MAGIC", "KeyedCache", "entries", "njit", "picture"]
+
+#: The first line of every entry (the format's version).
+MAGIC = b"linetrack-kernel-1\n"
+_ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
+
+
+class Unkeyable(Exception):
+    """A value with no canonical picture: the function is compiled and not cached."""
+
+
+def _code(code: types.CodeType, memo: dict[int, Any]) -> tuple:
+    consts = tuple(
+        ("code", _code(c, memo)) if isinstance(c, types.CodeType) else _value(c, memo)
+        for c in code.co_consts
+    )
+    return (
+        code.co_code,
+        consts,
+        code.co_names,
+        code.co_varnames,
+        code.co_freevars,
+        code.co_cellvars,
+        code.co_argcount,
+        code.co_kwonlyargcount,
+        code.co_flags & 0x3FF,  # the kinds of function; not the __future__ flags
+    )
+
+
+def _names(code: types.CodeType) -> set[str]:
+    out = set(code.co_names)
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            out |= _names(c)
+    return out
+
+
+def _function(fn: types.FunctionType, memo: dict[int, Any]) -> tuple:
+    cells = tuple(_value(c.cell_contents, memo) for c in fn.__closure__ or ())
+    g = fn.__globals__
+    used = tuple((name, _value(g[name], memo)) for name in sorted(_names(fn.__code__)) if name in g)
+    defaults = _value(fn.__defaults__, memo)
+    return (
+        "function",
+        fn.__module__,
+        fn.__qualname__,
+        _code(fn.__code__, memo),
+        cells,
+        used,
+        defaults,
+    )
+
+
+def _value(value: Any, memo: dict[int, Any]) -> Any:
+    if value is None or isinstance(value, bool | int | float | complex | str | bytes):
+        return (type(value).__name__, repr(value))
+    ident = id(value)
+    if ident in memo:  # a cycle (a recursive function) or a value met before
+        return memo[ident] if memo[ident] is not None else ("cycle",)
+    memo[ident] = None
+    if isinstance(value, tuple | list | frozenset | set):
+        items = [_value(v, memo) for v in value]
+        if isinstance(value, frozenset | set):
+            items = sorted(items, key=repr)
+        out: Any = (type(value).__name__, tuple(items))
+    elif isinstance(value, dict):
+        out = ("dict", tuple(sorted(((repr(k), _value(v, memo)) for k, v in value.items()))))
+    elif isinstance(value, np.ndarray):
+        arr = np.ascontiguousarray(value)
+        out = ("array", arr.dtype.str, arr.shape, hashlib.sha256(arr.tobytes()).hexdigest())
+    elif isinstance(value, np.generic):
+        out = ("scalar", value.dtype.str, repr(value.item()))
+    elif isinstance(value, Dispatcher):
+        _REACHED.append(value)
+        options = tuple(sorted((k, _value(v, memo)) for k, v in value.targetoptions.items()))
+        out = ("numba", options, _function(value.py_func, memo))
+    elif isinstance(value, types.FunctionType):
+        out = _function(value, memo)
+    elif isinstance(value, types.ModuleType):
+        out = ("module", value.__name__)
+    elif isinstance(value, types.BuiltinFunctionType | np.ufunc | type):
+        out = (
+            "named",
+            getattr(value, "__module__", None),
+            getattr(value, "__qualname__", None) or value.__name__,
+        )
+    else:
+        text = repr(value)
+        if _ADDRESS.search(text):
+            raise Unkeyable(text)
+        out = ("repr", type(value).__module__, type(value).__qualname__, text)
+    memo[ident] = out
+    return out
+
+
+def picture(fn: Any) -> tuple:
+    """A canonical, process-independent picture of a (numba) function (no equation).
+
+    Parameters
+    ----------
+    fn : numba dispatcher or function
+        What is pictured: its code, its closure's cells and the globals it reads, recursively.
+
+    Returns
+    -------
+    tuple
+        Equal in every process for the same function built from the same values.
+
+    Raises
+    ------
+    Unkeyable
+        When a value it reads has no canonical picture.
+    """
+    return _value(fn, {})
+
+
+#: The numba functions met by the picture being taken (its callees among them).
+_REACHED: list[Dispatcher] = []
+#: One list per compilation under way: the callees it compiled or loaded, in order.
+_COMPILING: list[list[tuple[str, Any]]] = []
+
+
+class KeyedCache(_Cache):
+    """numba's cache protocol, keyed by :func:`picture` (see the module; no equation).
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        The function cached; its key is taken at its first compilation.
+    """
+
+    def __init__(self, dispatcher: Dispatcher):
+        self._dispatcher = dispatcher
+        self._base: str | bool | None = False  # False: not keyed yet; None: not cacheable
+        #: Signatures loaded from disk, and compiled here (numba counts both as its hits).
+        self.loaded = 0
+        self.compiled = 0
+
+    def __repr__(self) -> str:
+        return f"<KeyedCache {self._dispatcher.py_func.__qualname__}>"
+
+    @property
+    def cache_path(self) -> str:
+        """The folder of the entries, ``""`` when the cache is off (no equation)."""
+        where = _folder()
+        return str(where) if where is not None else ""
+
+    def _function_key(self) -> str | None:
+        if self._base is False:
+            _REACHED.clear()
+            try:
+                pic = repr(picture(self._dispatcher))
+            except (Unkeyable, RecursionError):
+                self._base = None
+            else:
+                self._base = hashlib.sha256(pic.encode() + source_digest().encode()).hexdigest()
+                self._reached = [d for d in _REACHED if d is not self._dispatcher]
+            _REACHED.clear()
+        return self._base  # type: ignore[return-value]
+
+    def _callee(self, base: str) -> Dispatcher | None:
+        for d in getattr(self, "_reached", ()):
+            cache = d._cache
+            if isinstance(cache, KeyedCache) and cache._function_key() == base:
+                return d
+        return None
+
+    def _done(self, sig: Any, cres: Any) -> Any:
+        if _COMPILING and self._base:
+            _COMPILING[-1].append((self._base, sig))
+        return cres
+
+    def _entry(self, sig: Any, codegen: Any) -> tuple[Path, str] | None:
+        where = _folder()
+        skip = os.environ.get("LT_NOCACHE", "")
+        if skip and any(x in self._dispatcher.py_func.__qualname__ for x in skip.split(",")):
+            return None
+        base = self._function_key() if where is not None else None
+        if where is None or base is None:
+            return None
+        picture_of_call = f"{base}\n{sig!r}\n{codegen.magic_tuple()!r}\n{sys.version}"
+        key = hashlib.sha256(picture_of_call.encode()).hexdigest()
+        name = re.sub(r"[^A-Za-z0-9_.]+", "_", self._dispatcher.py_func.__qualname__)[-80:]
+        return where / f"{name}.{key[:32]}.nbk", key
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        """The compiled function for ``sig``: from disk, else compiled now and kept (no equation).
+
+        A function compiled now is serialised, written, and *rebuilt from those bytes*: a
+        process then runs the very object code a later process loads, so the first run of a
+        kernel and every later one give the same numbers, bit for bit.
+
+        Parameters
+        ----------
+        sig : numba signature
+            The argument types.
+        target_context : numba target context
+            The dispatcher's.
+
+        Returns
+        -------
+        numba CompileResult or None
+            None when the cache is off or the kernel has no key (numba then compiles it).
+        """
+        target_context.refresh()
+        found = self._entry(sig, target_context.codegen())
+        if found is None:
+            return None
+        path, key = found
+        head = MAGIC + key.encode() + b"\n"
+        try:
+            data = path.read_bytes()
+        except OSError:
+            data = b""
+        body = data[len(head) + 65 :]
+        if (
+            data.startswith(head)
+            and data[len(head) + 64 : len(head) + 65] == b"\n"
+            and hashlib.sha256(body).hexdigest().encode() == data[len(head) : len(head) + 64]
+        ):
+            try:
+                deps, reduced = pickle.loads(body)
+                # the callees first, as the compiling process had them: the kernel's calls
+                # then bind to the same code (numba links a callee's copy in weakly)
+                for base, callee_sig in deps:
+                    callee = self._callee(base)
+                    if callee is None:
+                        raise LookupError(base)
+                    callee.compile(callee_sig)
+                rebuilt = CompileResult._rebuild(target_context, *reduced)
+                self.loaded += 1
+                return self._done(sig, rebuilt)
+            except Exception:
+                pass
+        if data:  # corrupt or foreign: removed, compiled again
+            try:
+                path.unlink()
+            except OSError:
+                pass
+        return self._compile_and_keep(sig, target_context, path, head)
+
+    def _compile_and_keep(self, sig: Any, target_context: Any, path: Path, head: bytes) -> Any:
+        args, return_type = sigutils.normalize_signature(sig)
+        _COMPILING.append([])
+        try:
+            cres = self._dispatcher._compiler.compile(args, return_type)
+        finally:
+            deps = _COMPILING.pop()
+        self.compiled += 1
+        if any(not x.can_cache for x in cres.lifted) or cres.library.has_dynamic_globals:
+            return self._done(sig, cres)
+        try:
+            body = serialize.dumps((tuple(deps), cres._reduce()))
+            rebuilt = CompileResult._rebuild(target_context, *pickle.loads(body)[1])
+        except Exception:
+            return self._done(sig, cres)
+        blob = head + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+        tmp = None
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".nbk")
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(blob)
+            os.replace(tmp, path)
+        except OSError:  # a read-only or full disk: the cache is an optimisation only
+            if tmp is not None:
+                try:
+                    os.unlink(tmp)
+                except OSError:
+                    pass
+        return self._done(sig, rebuilt)
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        """Nothing: :meth:`load_overload` keeps what it compiles (numba's protocol; no equation).
+
+        Parameters
+        ----------
+        sig : numba signature
+            The argument types.
+        data : numba CompileResult
+            What numba compiled.
+        """
+
+    def enable(self) -> None:
+        """Nothing: the cache is on unless ``LINETRACK_CACHE`` is ``off`` (numba's protocol; no equation)."""
+
+    def disable(self) -> None:
+        """Nothing (numba's protocol; no equation)."""
+
+    def flush(self) -> None:
+        """Nothing: entries are removed only when found damaged (numba's protocol; no equation)."""
+
+
+def _folder() -> Path | None:
+    where = folder()
+    return None if where is None else where / f"numba-{numba.__version__}"
+
+
+def entries() -> list[Path]:
+    """The kernels kept on disk now, sorted (no equation).
+
+    Returns
+    -------
+    list of pathlib.Path
+        Empty when the cache is off or empty.
+    """
+    where = _folder()
+    return sorted(where.glob("*.nbk")) if where is not None and where.is_dir() else []
+
+
+def njit(fn: Any = None, **options: Any) -> Any:
+    """``numba.njit`` whose compiled functions are kept on disk by :class:`KeyedCache` (no equation).
+
+    Parameters
+    ----------
+    fn : callable, optional
+        The function (``njit(fn)``), or omitted (``@njit(**options)``).
+    **options
+        numba's options (``cache`` is ignored: this cache replaces numba's).
+
+    Returns
+    -------
+    numba dispatcher, or a decorator
+        As ``numba.njit``.
+    """
+    options.pop("cache", None)
+
+    def wrap(f: Any) -> Any:
+        dispatcher = numba.njit(**options)(f)
+        dispatcher._cache = KeyedCache(dispatcher)
+        return dispatcher
+
+    return wrap if fn is None else wrap(fn)

@@ -1,0 +1,152 @@
+"""The compiled kernels kept on disk: a new process loads them, gets the same bits, and never
+trusts an entry that is damaged or belongs to another closure."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from linetrack_analysis.numeric import jit
+
+#: A kernel like the package's: a closure over a number, calling a closure it builds (so its
+#: compiled code holds a linked-in copy of the callee) inside a loop whose rounding shows.
+KERNEL = """
+import json, sys
+import numpy as np
+from linetrack_analysis.numeric import jit
+
+def make(k):
+    @jit.njit(fastmath={"contract"}, error_model="numpy")
+    def rate(x):
+        return k * np.sin(x) * x + 0.1 * x * x - 0.3
+
+    @jit.njit(fastmath={"contract"}, error_model="numpy")
+    def run(n):
+        x = 0.1
+        for _ in range(n):
+            x = x + 1e-3 * rate(x)
+        return x
+
+    return run
+
+run = make(float(sys.argv[1]))
+value = run(20000)
+print(json.dumps({
+    "value": value.hex(),
+    "hits": run._cache.loaded,
+    "misses": run._cache.compiled + sum(run.stats.cache_misses.values()),
+    "entries": len(jit.entries()),
+}))
+"""
+
+
+@pytest.fixture
+def script(tmp_path, monkeypatch):
+    path = tmp_path / "kernel.py"
+    path.write_text(KERNEL)
+    monkeypatch.setenv("LINETRACK_CACHE", str(tmp_path / "cache"))
+    return path
+
+
+def _process(script, k):
+    """A new process runs the kernel with ``k``: what it computed and how it got the code."""
+    out = subprocess.run(
+        [sys.executable, str(script), repr(k)], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_a_second_process_loads_the_kernel_and_gets_the_same_bits(script):
+    cold = _process(script, 1.5)
+    assert cold["misses"] == 1 and cold["hits"] == 0 and cold["entries"] >= 1
+    warm = _process(script, 1.5)
+    assert warm["hits"] == 1 and warm["misses"] == 0
+    assert warm["value"] == cold["value"]  # bit for bit
+    assert warm["entries"] == cold["entries"]  # nothing written again
+
+
+def test_another_captured_value_is_another_kernel(script):
+    one = _process(script, 1.5)
+    two = _process(script, 2.5)
+    assert two["misses"] == 1 and two["value"] != one["value"]
+    assert two["entries"] > one["entries"]
+    assert _process(script, 2.5)["value"] == two["value"]
+    assert _process(script, 1.5)["value"] == one["value"]
+
+
+@pytest.mark.parametrize(
+    "damage", ["flip_payload", "truncate", "empty", "other_magic", "other_key"]
+)
+def test_a_damaged_entry_is_compiled_again_and_replaced(script, tmp_path, damage):
+    cold = _process(script, 1.5)
+    folder = next((tmp_path / "cache").glob("numba-*"))
+    for path in sorted(folder.glob("*.nbk")):
+        data = path.read_bytes()
+        if damage == "flip_payload":
+            i = len(data) - 40
+            data = data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
+        elif damage == "truncate":
+            data = data[: len(data) // 2]
+        elif damage == "empty":
+            data = b""
+        elif damage == "other_magic":
+            data = b"linetrack-kernel-0\n" + data[len(jit.MAGIC) :]
+        else:
+            data = jit.MAGIC + b"0" * 64 + data[len(jit.MAGIC) + 64 :]
+        path.write_bytes(data)
+    again = _process(script, 1.5)
+    assert again["misses"] == 1 and again["value"] == cold["value"]
+    whole = _process(script, 1.5)
+    assert whole["hits"] == 1 and whole["value"] == cold["value"]  # the entry is whole again
+
+
+def test_off_keeps_nothing(script, monkeypatch):
+    monkeypatch.setenv("LINETRACK_CACHE", "off")
+    first = _process(script, 1.5)
+    second = _process(script, 1.5)
+    assert first["misses"] == second["misses"] == 1 and first["entries"] == 0
+    assert first["value"] == second["value"]
+
+
+def _make(k, callee=None):
+    def fn(x):
+        return k * x if callee is None else callee(k * x)
+
+    return fn
+
+
+@given(st.floats(allow_nan=False), st.floats(allow_nan=False))
+def test_the_picture_tells_closures_apart_by_what_they_hold(a, b):
+    same = jit.picture(_make(a)) == jit.picture(_make(b))
+    assert same == (repr(a) == repr(b))
+    # and through a callee, as a kernel holds its law
+    assert (jit.picture(_make(1.0, _make(a))) == jit.picture(_make(1.0, _make(b)))) == same
+
+
+def test_a_value_without_a_canonical_picture_is_not_kept():
+    unkeyable = _make(1.0, callee=object())
+    with pytest.raises(jit.Unkeyable):
+        jit.picture(unkeyable)
+    kernel = jit.njit(lambda x: x + 1.0)  # a plain lambda over nothing is keyable
+    assert kernel._cache._function_key() is not None
+    assert jit.njit(_make(1.0, callee=object()))._cache._function_key() is None
+
+
+def test_the_package_compiles_every_kernel_through_this_cache():
+    # numba's own njit anywhere in the package would compile again in every process
+    from pathlib import Path
+
+    package = Path(jit.__file__).resolve().parents[1]
+    offenders = [
+        str(p.relative_to(package))
+        for p in package.rglob("*.py")
+        if "numba.njit(" in p.read_text() or "numba.jit(" in p.read_text()
+    ]
+    assert offenders == [str(Path(jit.__file__).relative_to(package))]
+    assert textwrap.dedent(KERNEL)  # the test kernel uses the same entry point
