@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import subprocess
@@ -516,3 +518,15 @@ def test_direction_json_and_reproducible_csv(tmp_path):
     a = (tmp_path / "a" / "direction_maps.csv").read_bytes()
     assert a == (tmp_path / "b" / "direction_maps.csv").read_bytes()
     assert a.count(b"\n") == 1 + 5 * 6 * 12
+    # each pose's reach flag is the closed form's at its (y0, theta0), inside the feasible set
+    table = list(csv.DictReader(io.StringIO(a.decode())))
+    y0 = np.array([float(r["y0"]) for r in table])
+    th0 = np.array([float(r["theta0"]) for r in table])
+    reach = np.array([int(r["reach"]) for r in table], dtype=bool)
+    feasible = np.array([int(r["feasible"]) for r in table], dtype=bool)
+    lim = data["limits"]
+    expected = laws.reach_set(
+        y0, th0, lim["y_min_effective"], lim["y_max_effective"], lim["turning_radius"]
+    )
+    assert reach.any() and (reach <= feasible).all()
+    assert (reach == expected).all()

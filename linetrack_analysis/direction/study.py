@@ -211,6 +211,7 @@ class DirectionStudy(Record):
     maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
     noisy_maps: maps.MapResult = field(metadata=INTERNAL, repr=False)
     feasible: np.ndarray = field(metadata=INTERNAL, repr=False)
+    reach: np.ndarray = field(metadata=INTERNAL, repr=False)
     params: np.ndarray = field(metadata=INTERNAL, repr=False)
     paths: dict = field(metadata=INTERNAL, repr=False)
 
@@ -537,6 +538,7 @@ def _run_direction(scenario: Scenario, progress, client) -> DirectionStudy:
         maps=cont,
         noisy_maps=noisy,
         feasible=feas,
+        reach=reach,
         params=p,
         paths=paths,
     )
@@ -659,6 +661,7 @@ def write_maps_csv(study: DirectionStudy, path) -> None:
         ("y0", engine.cell(res.y0, ".6g")),
         ("theta0", engine.cell(res.theta0, ".6g")),
         ("feasible", lambda k: int(study.feasible[k % n])),
+        ("reach", lambda k: int(study.reach[k % n])),
         ("outcome", engine.cell(res.outcome)),
         ("violated", engine.cell(viol, "int")),
         ("settling_time", engine.cell(res.settling_time, ".4g")),

@@ -55,6 +55,10 @@ __all__ = ["MAGIC", "KeyedCache", "entries", "njit", "picture"]
 #: The first line of every entry (the format's version).
 MAGIC = b"linetrack-kernel-1\n"
 _ADDRESS = re.compile(r"0x[0-9a-fA-F]{6,}")
+#: The ``co_flags`` that change what a function is (varargs, varkeywords, generator, coroutine,
+#: iterable coroutine, async generator); the others (optimised, nested, ``__future__`` flags)
+#: differ with how the same source was compiled.
+_KIND_FLAGS = 0x4 | 0x8 | 0x20 | 0x80 | 0x100 | 0x200
 
 
 class Unkeyable(Exception):
@@ -75,7 +79,7 @@ def _code(code: types.CodeType, memo: dict[int, Any]) -> tuple:
         code.co_cellvars,
         code.co_argcount,
         code.co_kwonlyargcount,
-        code.co_flags & 0x3FF,  # the kinds of function; not the __future__ flags
+        code.co_flags & _KIND_FLAGS,
     )
 
 
