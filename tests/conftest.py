@@ -45,6 +45,33 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: item.path not in slow)  # stable: each file keeps its order
 
 
+#: The ways :func:`damage_entry` spoils a cache entry.
+DAMAGES = ("flip_payload", "truncate", "empty", "other_magic", "other_key", "not_a_pickle")
+
+
+def damage_entry(data: bytes, damage: str, magic: bytes) -> bytes:
+    """A cache entry (``magic``, 64-hex key, newline, 64-hex SHA-256, newline, payload) spoilt
+    one way of :data:`DAMAGES`: the derivations' and the kernels' caches share the format."""
+    import hashlib
+
+    head = len(magic) + 65
+    if damage == "flip_payload":
+        i = head + 65 + (len(data) - head - 65) // 2
+        return data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
+    if damage == "truncate":
+        return data[: len(data) // 2]
+    if damage == "empty":
+        return b""
+    if damage == "other_magic":
+        return magic.replace(b"-1\n", b"-0\n") + data[len(magic) :]
+    if damage == "other_key":
+        return magic + b"0" * 64 + data[len(magic) + 64 :]
+    assert damage == "not_a_pickle"  # a right header and checksum over bytes that do not load
+    body = b"not a pickle"
+    key = data[len(magic) : len(magic) + 64]
+    return magic + key + b"\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+
+
 @pytest.fixture(scope="session")
 def report():
     """The full verification, computed once."""

@@ -6,6 +6,7 @@ import pickle
 
 import pytest
 import sympy as sp
+from conftest import DAMAGES, damage_entry
 
 from linetrack_analysis.symbolic import cache
 
@@ -43,32 +44,11 @@ def test_a_second_process_reads_the_derivation_instead_of_deriving_it(folder):
     assert cache.entry_path(_toy, 2).is_file()
 
 
-@pytest.mark.parametrize(
-    "damage",
-    ["flip_payload", "truncate", "empty", "other_magic", "other_key", "not_a_pickle"],
-)
+@pytest.mark.parametrize("damage", DAMAGES)
 def test_a_damaged_entry_is_derived_again_and_replaced(folder, damage):
     value = _toy(3)
     path = cache.entry_path(_toy, 3)
-    data = path.read_bytes()
-    head = len(cache.MAGIC) + 65
-    if damage == "flip_payload":
-        i = head + 64 + 1 + (len(data) - head - 65) // 2
-        data = data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
-    elif damage == "truncate":
-        data = data[: len(data) // 2]
-    elif damage == "empty":
-        data = b""
-    elif damage == "other_magic":
-        data = b"linetrack-derivation-0\n" + data[len(cache.MAGIC) :]
-    elif damage == "other_key":
-        data = cache.MAGIC + b"0" * 64 + data[len(cache.MAGIC) + 64 :]
-    else:  # a right header and checksum over bytes that do not unpickle
-        import hashlib
-
-        body = b"not a pickle"
-        key = data[len(cache.MAGIC) : len(cache.MAGIC) + 64]
-        data = cache.MAGIC + key + b"\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+    data = damage_entry(path.read_bytes(), damage, cache.MAGIC)
     path.write_bytes(data)
     _fresh_process()
     CALLS.clear()

@@ -9,6 +9,7 @@ import sys
 import textwrap
 
 import pytest
+from conftest import DAMAGES, damage_entry
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -80,25 +81,12 @@ def test_another_captured_value_is_another_kernel(script):
     assert _process(script, 1.5)["value"] == one["value"]
 
 
-@pytest.mark.parametrize(
-    "damage", ["flip_payload", "truncate", "empty", "other_magic", "other_key"]
-)
+@pytest.mark.parametrize("damage", DAMAGES)
 def test_a_damaged_entry_is_compiled_again_and_replaced(script, tmp_path, damage):
     cold = _process(script, 1.5)
     folder = next((tmp_path / "cache").glob("numba-*"))
     for path in sorted(folder.glob("*.nbk")):
-        data = path.read_bytes()
-        if damage == "flip_payload":
-            i = len(data) - 40
-            data = data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
-        elif damage == "truncate":
-            data = data[: len(data) // 2]
-        elif damage == "empty":
-            data = b""
-        elif damage == "other_magic":
-            data = b"linetrack-kernel-0\n" + data[len(jit.MAGIC) :]
-        else:
-            data = jit.MAGIC + b"0" * 64 + data[len(jit.MAGIC) + 64 :]
+        data = damage_entry(path.read_bytes(), damage, jit.MAGIC)
         path.write_bytes(data)
     again = _process(script, 1.5)
     assert again["misses"] == 1 and again["value"] == cold["value"]
