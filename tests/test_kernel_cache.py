@@ -102,6 +102,81 @@ def test_off_keeps_nothing(script, monkeypatch):
     assert first["value"] == second["value"]
 
 
+#: Two closures with one qualified name and one signature, and a caller of both. The first
+#: process keeps ``one``; the second loads it and compiles ``two`` at the point of its counter
+#: where ``one`` was compiled: with numba's per-process names the two share a symbol, and the
+#: caller silently adds ``one`` twice.
+NAMES = """
+import json, sys
+from linetrack_analysis.numeric import jit
+
+def make(c):
+    @jit.njit
+    def add(x):
+        return x + c
+    return add
+
+one, two = make(1.0), make(2.0)
+
+@jit.njit
+def both(x):
+    return one(x) + two(x)
+
+if sys.argv[1] == "first":
+    print(json.dumps([one(1.0), one._cache.compiled]))
+else:
+    print(json.dumps([one(1.0), two(1.0), both(1.0), one._cache.loaded]))
+"""
+
+
+def test_a_loaded_kernel_and_a_compiled_one_never_share_a_name(tmp_path, monkeypatch):
+    script = tmp_path / "names.py"
+    script.write_text(NAMES)
+    monkeypatch.setenv("LINETRACK_CACHE", str(tmp_path / "cache"))
+    run = [sys.executable, str(script)]
+    first = json.loads(subprocess.run([*run, "first"], capture_output=True, check=True).stdout)
+    assert first == [2.0, 1]
+    second = json.loads(subprocess.run([*run, "second"], capture_output=True, check=True).stdout)
+    assert second == [2.0, 3.0, 5.0, 1]  # `one` from disk, `two` compiled, both called
+
+
+#: The batch simulator's lanes under its ``parallel=True`` loop, on the least damped corner of
+#: the default grid (RODAS4 at a tight tolerance, where rounding shows in the step sizes).
+PARALLEL = """
+import hashlib, json
+import numpy as np
+from linetrack_analysis.numeric import batch, jit
+
+params = np.tile([0.1, 0.03, 100.0, 1.0, 1.0, 1.0], (4, 1))
+c0 = np.array([[0.2, -0.3], [-0.25, 0.2], [0.1, 0.35], [-0.3, -0.1]])
+t = np.linspace(0.0, 10.0, 101)
+r = batch.simulate_batch(params, c0, 10.0, t_out=t, rtol=1e-13, atol=1e-15, method="rodas4")
+print(json.dumps({
+    "traj": hashlib.sha256(r.trajectories.tobytes()).hexdigest(),
+    "kept": sorted(p.name.split(".")[-3] for p in jit.entries()),
+}))
+"""
+
+
+def test_a_parallel_kernel_is_compiled_again_and_gives_the_compiled_bits(tmp_path):
+    """A loaded ``parallel=True`` kernel would run another copy of its loop body (see ``jit``).
+
+    On the suite's own cache: the lanes are loaded, as in any later process; the first process
+    compiles the loop, and would keep it for the second if loops were kept.
+    """
+    script = tmp_path / "parallel.py"
+    script.write_text(PARALLEL)
+
+    def once():
+        out = subprocess.run([sys.executable, str(script)], capture_output=True, check=True)
+        return json.loads(out.stdout)
+
+    first, second = once(), once()
+    assert second["traj"] == first["traj"]  # bit for bit
+    if jit.entries():
+        assert "lane" in first["kept"] and "run" not in second["kept"]  # lanes kept, loops not
+
+
 def _make(k, callee=None):
     def fn(x):
         return k * x if callee is None else callee(k * x)

@@ -158,6 +158,12 @@ def test_combined_pdf_contains_the_equation_table_and_kurashiki(tmp_path):
     assert "Summary" in text and "differs" in text and "typo" in text
     assert "Kurashiki" in text and "Fig. 2 case" in text
     assert "2026-12-14" in text
+    # a figure and its caption are on one page: no page holds more captions than figures
+    pages = PdfReader(pdf).pages
+    captions = [len(re.findall(r"Figure \d+:", page.extract_text())) for page in pages]
+    assert sum(captions) >= 20
+    for number, (page, n) in enumerate(zip(pages, captions, strict=True), 1):
+        assert n <= len(page.images), f"page {number}: {n} captions, {len(page.images)} figures"
 
 
 # -- the stamps ---------------------------------------------------------------------------------

@@ -23,7 +23,19 @@ kernel, a test worker, a Dask worker) therefore compiled the same kernels again,
   header, key or checksum does not match, or whose payload does not load, is removed and the
   function compiled again: a corrupt cache costs time, never a wrong kernel;
 - an entry is written to a temporary file and renamed into place, so concurrent processes
-  (``pytest -n``, Dask workers) never read half an entry.
+  (``pytest -n``, Dask workers) never read half an entry
+  (:func:`..symbolic.cache.write_entry`, the derivations' format);
+- a kept kernel's **symbol names** come from its key. numba names a function by its qualified
+  name and a counter of the process; a closure built twice (for two laws, say) has the same
+  qualified name, and a kernel loaded from disk brings the counter of the process that compiled
+  it. Two kernels could then carry one name in one process and the linker bind a call to the
+  wrong one. Compiled here, a kernel's counter starts at a number drawn from its key, so its
+  names are the same in every process and differ from every other kernel's;
+- a ``parallel=True`` kernel is **not kept**. numba compiles its loop body on its own and links
+  a copy into the kernel: the process that compiles the kernel runs the first, one that loads
+  it the copy, and with ``fastmath`` contraction the two differ at rounding level (up to
+  1.6e-10 on the reference's RODAS4 loops at ``rtol = 1e-13``). Such a kernel is a thin loop
+  over lanes, so compiling it again costs about 2 s; its lanes are kept.
 
 The entries live in ``<cache folder>/numba-<version>/`` (:func:`..symbolic.cache.folder`,
 ``LINETRACK_CACHE``); ``off`` turns this cache off together with the derivations'.
@@ -31,24 +43,26 @@ The entries live in ``<cache folder>/numba-<version>/`` (:func:`..symbolic.cache
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import os
+import itertools
 import pickle
 import re
 import sys
-import tempfile
 import types
+import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numba
 import numpy as np
-from numba.core import serialize, sigutils
+from numba.core import bytecode, serialize, sigutils
 from numba.core.caching import _Cache
 from numba.core.compiler import CompileResult
 from numba.core.dispatcher import Dispatcher
 
-from ..symbolic.cache import folder, source_digest
+from ..symbolic.cache import discard_entry, folder, read_entry, source_digest, write_entry
 
 __all__ = ["MAGIC", "KeyedCache", "entries", "njit", "picture"]
 
@@ -228,9 +242,8 @@ class KeyedCache(_Cache):
 
     def _entry(self, sig: Any, codegen: Any) -> tuple[Path, str] | None:
         where = _folder()
-        skip = os.environ.get("LT_NOCACHE", "")
-        if skip and any(x in self._dispatcher.py_func.__qualname__ for x in skip.split(",")):
-            return None
+        if self._dispatcher.targetoptions.get("parallel"):
+            return None  # its loop body would run as another copy when loaded (see the module)
         base = self._function_key() if where is not None else None
         if where is None or base is None:
             return None
@@ -263,17 +276,8 @@ class KeyedCache(_Cache):
         if found is None:
             return None
         path, key = found
-        head = MAGIC + key.encode() + b"\n"
-        try:
-            data = path.read_bytes()
-        except OSError:
-            data = b""
-        body = data[len(head) + 65 :]
-        if (
-            data.startswith(head)
-            and data[len(head) + 64 : len(head) + 65] == b"\n"
-            and hashlib.sha256(body).hexdigest().encode() == data[len(head) : len(head) + 64]
-        ):
+        body = read_entry(path, MAGIC, key)
+        if body is not None:
             try:
                 deps, reduced = pickle.loads(body)
                 # the callees first, as the compiling process had them: the kernel's calls
@@ -286,44 +290,29 @@ class KeyedCache(_Cache):
                 rebuilt = CompileResult._rebuild(target_context, *reduced)
                 self.loaded += 1
                 return self._done(sig, rebuilt)
-            except Exception:
-                pass
-        if data:  # corrupt or foreign: removed, compiled again
-            try:
-                path.unlink()
-            except OSError:
-                pass
-        return self._compile_and_keep(sig, target_context, path, head)
+            except Exception:  # foreign or stale: removed, compiled again
+                discard_entry(path)
+        return self._compile_and_keep(sig, target_context, path, key)
 
-    def _compile_and_keep(self, sig: Any, target_context: Any, path: Path, head: bytes) -> Any:
+    def _compile_and_keep(self, sig: Any, target_context: Any, path: Path, key: str) -> Any:
         args, return_type = sigutils.normalize_signature(sig)
         _COMPILING.append([])
         try:
-            cres = self._dispatcher._compiler.compile(args, return_type)
+            with _names_from(key):
+                cres = self._dispatcher._compiler.compile(args, return_type)
         finally:
             deps = _COMPILING.pop()
         self.compiled += 1
         if any(not x.can_cache for x in cres.lifted) or cres.library.has_dynamic_globals:
             return self._done(sig, cres)
         try:
-            body = serialize.dumps((tuple(deps), cres._reduce()))
+            with warnings.catch_warnings():  # pickle's module scan touches deprecated aliases
+                warnings.simplefilter("ignore", DeprecationWarning)
+                body = serialize.dumps((tuple(deps), cres._reduce()))
             rebuilt = CompileResult._rebuild(target_context, *pickle.loads(body)[1])
         except Exception:
             return self._done(sig, cres)
-        blob = head + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
-        tmp = None
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".nbk")
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(blob)
-            os.replace(tmp, path)
-        except OSError:  # a read-only or full disk: the cache is an optimisation only
-            if tmp is not None:
-                try:
-                    os.unlink(tmp)
-                except OSError:
-                    pass
+        write_entry(path, MAGIC, key, body)
         return self._done(sig, rebuilt)
 
     def save_overload(self, sig: Any, data: Any) -> None:
@@ -345,6 +334,17 @@ class KeyedCache(_Cache):
 
     def flush(self) -> None:
         """Nothing: entries are removed only when found damaged (numba's protocol; no equation)."""
+
+
+@contextlib.contextmanager
+def _names_from(key: str) -> Iterator[None]:
+    """numba's function counter, started at a number drawn from ``key`` for one compilation."""
+    counter = bytecode.FunctionIdentity._unique_ids
+    bytecode.FunctionIdentity._unique_ids = itertools.count(int(key[:12], 16) << 16)
+    try:
+        yield
+    finally:
+        bytecode.FunctionIdentity._unique_ids = counter
 
 
 def _folder() -> Path | None:

@@ -228,8 +228,20 @@ def _set_metadata(nb: nbformat.NotebookNode, title: str) -> None:
     nb.metadata["date"] = REPORT_DATE
 
 
+#: Raw LaTeX around a figure and its caption (:func:`export_pdf`).
+_KEEP_OPEN = "\\par\\noindent\\begin{minipage}{\\linewidth}"
+_KEEP_CLOSE = "\\end{minipage}\\par\\medskip"
+
+
+def _latex_output(tex: str) -> nbformat.NotebookNode:
+    return nbformat.v4.new_output("display_data", data={"text/latex": tex})
+
+
 def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
     """Write a notebook as PDF with nbconvert's XeLaTeX exporter (no equation).
+
+    The captions of :func:`.plots.show` are numbered through the document, and each figure is
+    kept in one box with its caption, so that a page never ends between them.
 
     Parameters
     ----------
@@ -250,11 +262,21 @@ def export_pdf(nb: nbformat.NotebookNode, path: Path) -> None:
     nb = copy.deepcopy(nb)
     number = 0
     for cell in nb.cells:  # captions of plots.show, numbered through the document
-        for out in cell.get("outputs", []):
+        outputs = cell.get("outputs", [])
+        kept = []
+        for k, out in enumerate(outputs):
             md = out.get("data", {}).get("text/markdown", "")
             if md.startswith("*Figure: "):
                 number += 1
                 out["data"]["text/markdown"] = md.replace("*Figure: ", f"*Figure {number}: ", 1)
+                if kept and k and "image/png" in outputs[k - 1].get("data", {}):
+                    # the figure and its caption in one unbreakable box: never a page apart
+                    kept.insert(len(kept) - 1, _latex_output(_KEEP_OPEN))
+                    kept.extend([out, _latex_output(_KEEP_CLOSE)])
+                    continue
+            kept.append(out)
+        if outputs:
+            cell["outputs"] = kept
     # LaTeX numbers the sections: a heading's own "5." would be a second number
     for cell in nb.cells:
         if cell.cell_type == "markdown":

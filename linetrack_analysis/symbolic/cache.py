@@ -38,11 +38,14 @@ __all__ = [
     "ENV",
     "MAGIC",
     "derivation",
+    "discard_entry",
     "entry_path",
     "files_digest",
     "folder",
+    "read_entry",
     "source_digest",
     "source_files",
+    "write_entry",
 ]
 
 #: The environment variable naming the cache folder (``off``: no disk cache).
@@ -211,27 +214,93 @@ def _path(where: Path, fn: Callable[..., Any], key: str) -> Path:
     return where / f"{fn.__module__}.{fn.__qualname__}.{key[:32]}.pickle"
 
 
-def _load(path: Path, key: str) -> tuple[bool, Any]:
+def read_entry(path: Path, magic: bytes, key: str) -> bytes | None:
+    """The payload of a checksummed entry, or None when it is absent or damaged (no equation).
+
+    An entry is ``magic``, the key and a SHA-256 of the payload (each on its own line), then
+    the payload. One whose header, key or checksum does not match is removed.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The entry's file.
+    magic : bytes
+        The format's first line (:data:`MAGIC`, or the kernels' ``jit.MAGIC``).
+    key : str
+        The key the entry must carry.
+
+    Returns
+    -------
+    bytes or None
+        The payload, checksum verified.
+    """
     try:
         data = path.read_bytes()
     except OSError:
-        return False, None
-    head = MAGIC + key.encode() + b"\n"
+        return None
+    head = magic + key.encode() + b"\n"
     body = data[len(head) + 65 :]
-    ok = (
+    if (
         data.startswith(head)
         and data[len(head) + 64 : len(head) + 65] == b"\n"
         and hashlib.sha256(body).hexdigest().encode() == data[len(head) : len(head) + 64]
-    )
-    if ok:
-        try:
-            return True, pickle.loads(body)  # written by this function only, checksummed
-        except Exception:
-            pass
-    try:  # corrupt or foreign: removed, derived again
+    ):
+        return body
+    discard_entry(path)
+    return None
+
+
+def discard_entry(path: Path) -> None:
+    """Remove a corrupt or foreign entry, if it is still there (no equation).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The entry's file.
+    """
+    try:
         path.unlink()
     except OSError:
         pass
+
+
+def write_entry(path: Path, magic: bytes, key: str, body: bytes) -> None:
+    """Write a checksummed entry atomically (a temporary file renamed into place; no equation).
+
+    Concurrent processes (``pytest -n``, Dask workers) never read half an entry; a read-only
+    or full disk writes nothing, since the caches are an optimisation only.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The entry's file.
+    magic : bytes
+        The format's first line.
+    key : str
+        The entry's key.
+    body : bytes
+        The payload.
+    """
+    data = magic + key.encode() + b"\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except OSError:
+        if tmp is not None:
+            discard_entry(Path(tmp))
+
+
+def _load(path: Path, key: str) -> tuple[bool, Any]:
+    body = read_entry(path, MAGIC, key)
+    if body is not None:
+        try:
+            return True, pickle.loads(body)  # written by _store only, checksummed
+        except Exception:
+            discard_entry(path)  # corrupt or foreign: removed, derived again
     return False, None
 
 
@@ -240,18 +309,7 @@ def _store(path: Path, key: str, value: Any) -> None:
         body = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return
-    data = MAGIC + key.encode() + b"\n" + hashlib.sha256(body).hexdigest().encode() + b"\n" + body
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".pickle")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except OSError:  # a read-only or full disk: the cache is an optimisation only
-        try:
-            os.unlink(tmp)
-        except (OSError, UnboundLocalError):
-            pass
+    write_entry(path, MAGIC, key, body)
 
 
 def derivation(fn: F) -> F:
