@@ -153,7 +153,13 @@ t = np.linspace(0.0, 10.0, 101)
 r = batch.simulate_batch(params, c0, 10.0, t_out=t, rtol=1e-13, atol=1e-15, method="rodas4")
 print(json.dumps({
     "traj": hashlib.sha256(r.trajectories.tobytes()).hexdigest(),
-    "kept": sorted(p.name.split(".")[-3] for p in jit.entries()),
+    "parallel": [
+        [len(d.overloads), d._cache.loaded + d._cache.compiled]
+        for d in jit._kernels() if d.targetoptions.get("parallel")
+    ],
+    "compiled": sorted(
+        d.py_func.__qualname__ for d in jit._kernels() if d._cache.compiled
+    ),
 }))
 """
 
@@ -173,8 +179,11 @@ def test_a_parallel_kernel_is_compiled_again_and_gives_the_compiled_bits(tmp_pat
 
     first, second = once(), once()
     assert second["traj"] == first["traj"]  # bit for bit
+    assert first["parallel"] == second["parallel"] == [[1, 0]]  # compiled, neither kept nor loaded
     if jit.entries():
-        assert "lane" in first["kept"] and "run" not in second["kept"]  # lanes kept, loops not
+        # and every kept kernel loads: lambdify's functions (no module of their own) and the
+        # callees read through a module's attribute among them
+        assert second["compiled"] == []
 
 
 def _make(k, callee=None):

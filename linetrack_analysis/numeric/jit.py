@@ -31,6 +31,12 @@ kernel, a test worker, a Dask worker) therefore compiled the same kernels again,
   it. Two kernels could then carry one name in one process and the linker bind a call to the
   wrong one. Compiled here, a kernel's counter starts at a number drawn from its key, so its
   names are the same in every process and differ from every other kernel's;
+- a kept kernel's **callees are loaded before it**: every kernel whose code it links in,
+  compiled before it or during its compilation, is recorded in its entry and found again among
+  the process's kernels (a callee read through a module's attribute, ``rodas.error_norm``, is
+  not in its picture). numba links a callee's copy into its caller weakly, so the caller's calls
+  then bind to the same code as in the compiling process. A function made by ``exec`` (those of
+  ``lambdify``) is given a module name, from which numba rebuilds a loaded kernel's environment;
 - a ``parallel=True`` kernel is **not kept**. numba compiles its loop body on its own and links
   a copy into the kernel: the process that compiles the kernel runs the first, one that loads
   it the copy, and with ``fastmath`` contraction the two differ at rounding level (up to
@@ -51,6 +57,7 @@ import re
 import sys
 import types
 import warnings
+import weakref
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -184,6 +191,27 @@ def picture(fn: Any) -> tuple:
     return _value(fn, {})
 
 
+#: Every kernel :func:`njit` made in this process (weakly: a closure's kernels go with it).
+_KERNELS: list[weakref.ref] = []
+
+
+def _kernels() -> list[Dispatcher]:
+    alive = [d for d in (r() for r in _KERNELS) if d is not None]
+    _KERNELS[:] = [weakref.ref(d) for d in alive]
+    return alive
+
+
+def _linked(cres: Any) -> list[tuple[str, Any]]:
+    """The kept kernels whose code ``cres`` links in, as ``(key, signature)``, in link order."""
+    owners = {}
+    for d in _kernels():
+        base = d._cache._base if isinstance(d._cache, KeyedCache) else None
+        if base:
+            for sig, ov in d.overloads.items():
+                owners.setdefault(id(ov.library), (base, sig))
+    return [owners[id(lib)] for lib in cres.library._linking_libraries if id(lib) in owners]
+
+
 #: The numba functions met by the picture being taken (its callees among them).
 _REACHED: list[Dispatcher] = []
 #: One list per compilation under way: the callees it compiled or loaded, in order.
@@ -229,7 +257,9 @@ class KeyedCache(_Cache):
         return self._base  # type: ignore[return-value]
 
     def _callee(self, base: str) -> Dispatcher | None:
-        for d in getattr(self, "_reached", ()):
+        # the callees the picture met first, then every kernel of the process (a callee read
+        # through a module's attribute, ``rodas.error_norm``, is pictured by the module's name)
+        for d in [*getattr(self, "_reached", ()), *_kernels()]:
             cache = d._cache
             if isinstance(cache, KeyedCache) and cache._function_key() == base:
                 return d
@@ -303,6 +333,7 @@ class KeyedCache(_Cache):
         finally:
             deps = _COMPILING.pop()
         self.compiled += 1
+        deps += [d for d in _linked(cres) if d not in deps]  # compiled before, linked in too
         if any(not x.can_cache for x in cres.lifted) or cres.library.has_dynamic_globals:
             return self._done(sig, cres)
         try:
@@ -382,8 +413,12 @@ def njit(fn: Any = None, **options: Any) -> Any:
     options.pop("cache", None)
 
     def wrap(f: Any) -> Any:
+        # a function made by ``exec`` (``lambdify``'s, the DOP853 stage code) names no module:
+        # numba rebuilds a kernel's environment from the module its globals name
+        f.__globals__.setdefault("__name__", __name__)
         dispatcher = numba.njit(**options)(f)
         dispatcher._cache = KeyedCache(dispatcher)
+        _KERNELS.append(weakref.ref(dispatcher))
         return dispatcher
 
     return wrap if fn is None else wrap(fn)
