@@ -265,8 +265,9 @@ def test_loading_a_scenario_needs_none_of_the_heavy_libraries(tmp_path):
 
 def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
     """Grids (the packaged one, a mistyped key) and robustness configs (valid and not) are read
-    and validated by :mod:`.numeric.grid` and :mod:`.robustness.config` without casadi,
-    python-control, scipy, matplotlib or numba."""
+    and validated by :mod:`.numeric.grid` and :mod:`.robustness.config` without sympy, casadi,
+    python-control, scipy, matplotlib or numba; on the command line too, before the scenario's
+    laws load (a bad file is refused in a fraction of a second)."""
     bad_grid = tmp_path / "bad_grid.toml"
     bad_grid.write_text("[K1]\nvalues = [0.1]\n[limits]\nomega_maxx = 1.0\n")
     bad_config = tmp_path / "bad_config.toml"
@@ -274,7 +275,7 @@ def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
     code = textwrap.dedent(
         f"""
         import importlib.abc, sys
-        BLOCKED = {{"casadi", "control", "scipy", "matplotlib", "numba"}}
+        BLOCKED = {{"sympy", "casadi", "control", "scipy", "matplotlib", "numba"}}
         class Block(importlib.abc.MetaPathFinder):
             def find_spec(self, name, path=None, target=None):
                 if name.split(".")[0] in BLOCKED:
@@ -295,6 +296,10 @@ def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
             config_from_dict(load_toml({str(bad_config)!r}, "--config"))
         except RobustnessError:
             refused += 1
+        from linetrack_analysis.cli import main
+        out = {str(tmp_path / "o")!r}
+        refused += main(["sweep", "--grid", {str(bad_grid)!r}, "--out", out]) == 2
+        refused += main(["robustness", "--config", {str(bad_config)!r}, "--out", out]) == 2
         loaded = BLOCKED & {{m.split(".")[0] for m in sys.modules}}
         print(refused, sorted(loaded))
         """
@@ -303,7 +308,7 @@ def test_loading_a_grid_or_a_config_needs_none_of_the_heavy_libraries(tmp_path):
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=False
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.strip() == "2 []"
+    assert proc.stdout.strip() == "4 []"
 
 
 def test_a_mistyped_key_is_refused_before_sympy_and_the_laws_are_imported(tmp_path):

@@ -108,19 +108,22 @@ class Robustness(Command):
             The studies and the output folder.
         """
         from ..inputs import InputFileError, load_toml
+        from ..robustness import RobustnessError, config, config_from_dict
 
-        scenario = load_scenario(args.scenario)
         data = {}
-        if args.config:
+        if args.config:  # the settings' keys and values first, before the scenario's laws load
             try:
                 data = load_toml(args.config, "--config")
             except InputFileError as exc:
                 raise InputError(f"robustness config: {exc}") from None
-        from ..publish.progress import run_robustness
-        from ..robustness import RobustnessError, config, config_from_dict
-
         try:
             cfg = config_from_dict(data)
+        except RobustnessError as exc:
+            raise InputError(f"robustness config: {exc}") from None
+        scenario = load_scenario(args.scenario)
+        from ..publish.progress import run_robustness
+
+        try:
             config.check_size(scenario, cfg)
         except RobustnessError as exc:
             raise InputError(f"robustness config: {exc}") from None

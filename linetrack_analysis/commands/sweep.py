@@ -169,13 +169,13 @@ class Sweep(Command):
         SweepRun
             The sweep and its output folder.
         """
-        scenario = load_scenario(args.scenario)  # refused before the numeric stack loads
         from ..numeric.grid import GridError, load_grid
 
-        try:  # the file too, then what needs the linearisation
+        try:  # the grid file first (the standard library and numpy only), then the scenario
             grid = load_grid(args.grid)
         except GridError as exc:
             raise InputError(f"grid: {exc}") from None
+        scenario = load_scenario(args.scenario)  # refused before the numeric stack loads
         from ..numeric import sweep
         from ..numeric.chunks import SchedulerError
         from ..publish.progress import steps

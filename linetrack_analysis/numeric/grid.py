@@ -41,7 +41,7 @@ class GridError(ValueError):
     """An invalid grid file; the message names the key and the value."""
 
 
-_GRID_KEYS = key_tables("grid")
+_GRID_KEYS = key_tables("grid", laws=False)  # no law in a grid file: no sympy
 #: ``table -> key -> kind`` (a view of the declarations of :mod:`..keys`).
 GRID_SCHEMA: dict[str, dict[str, str]] = {
     t: {n: k.kind for n, k in declared.items()} for t, declared in _GRID_KEYS.items()

@@ -88,7 +88,7 @@ class RobustnessConfig:
     delay_K2: tuple[float, ...] = _default("delay_K2")
 
 
-_CONFIG_KEYS = key_tables("config")[""]
+_CONFIG_KEYS = key_tables("config", laws=False)[""]  # no law in a config file: no sympy
 #: Each key and the kind of value it takes (a view of the declarations of :mod:`..keys`).
 CONFIG_KEYS = {name: k.kind for name, k in _CONFIG_KEYS.items()}
 if set(CONFIG_KEYS) != {f.name for f in fields(RobustnessConfig)}:  # one list of keys
