@@ -55,12 +55,17 @@ def script(tmp_path, monkeypatch):
     return path
 
 
-def _process(script, k):
-    """A new process runs the kernel with ``k``: what it computed and how it got the code."""
+def _json_of(script, *args):
+    """The JSON a new process running ``script`` prints last."""
     out = subprocess.run(
-        [sys.executable, str(script), repr(k)], capture_output=True, text=True, check=True
+        [sys.executable, str(script), *args], capture_output=True, text=True, check=True
     )
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _process(script, k):
+    """A new process runs the kernel with ``k``: what it computed and how it got the code."""
+    return _json_of(script, repr(k))
 
 
 def test_a_second_process_loads_the_kernel_and_gets_the_same_bits(script):
@@ -133,10 +138,9 @@ def test_a_loaded_kernel_and_a_compiled_one_never_share_a_name(tmp_path, monkeyp
     script = tmp_path / "names.py"
     script.write_text(NAMES)
     monkeypatch.setenv("LINETRACK_CACHE", str(tmp_path / "cache"))
-    run = [sys.executable, str(script)]
-    first = json.loads(subprocess.run([*run, "first"], capture_output=True, check=True).stdout)
+    first = _json_of(script, "first")
     assert first == [2.0, 1]
-    second = json.loads(subprocess.run([*run, "second"], capture_output=True, check=True).stdout)
+    second = _json_of(script, "second")
     assert second == [2.0, 3.0, 5.0, 1]  # `one` from disk, `two` compiled, both called
 
 
@@ -173,11 +177,7 @@ def test_a_parallel_kernel_is_compiled_again_and_gives_the_compiled_bits(tmp_pat
     script = tmp_path / "parallel.py"
     script.write_text(PARALLEL)
 
-    def once():
-        out = subprocess.run([sys.executable, str(script)], capture_output=True, check=True)
-        return json.loads(out.stdout)
-
-    first, second = once(), once()
+    first, second = _json_of(script), _json_of(script)
     assert second["traj"] == first["traj"]  # bit for bit
     assert first["parallel"] == second["parallel"] == [[1, 0]]  # compiled, neither kept nor loaded
     if jit.entries():
