@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from linetrack_analysis import robustness
 from linetrack_analysis.cli import main
+from linetrack_analysis.numeric import closed_loop
 from linetrack_analysis.numeric.scenario import paper_scenario, scenario_from_dict
 from linetrack_analysis.numeric.status import Status
 from linetrack_analysis.robustness import (
@@ -259,6 +260,36 @@ def test_saturation_margin():
     assert all(r.run.converged for r in res.rows) and res.converges_from.bracket is None
     lo, hi = res.settles_from.bracket
     assert lo < res.settles_from.value <= hi < res.settles_from.grid_value * (1 + 1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    x=st.floats(-1.0, 1.0),
+    y=st.floats(-0.3, 0.3),
+    th=st.floats(-1.5, 1.5),
+    k=st.integers(1, 3),
+    width=st.sampled_from([0.004, 0.03, 0.2]),
+)
+def test_the_rendered_image_is_the_array_expression_of_the_stripe(x, y, th, k, width):
+    # the kernel against the image written as arrays: the floor's y of every sub-sample, lit
+    # where |y| <= width / 2, each pixel the mean of its k x k sub-samples; bit for bit
+    W, H = 64, 48
+    pix = CFG.pixel_size * 10
+    img = image_loop.render_line_image(np.array([x, y, th]), SC, (W, H), pix, width, k)
+    us = ((np.arange(W * k) + 0.5) / k - W / 2) * pix
+    vs = ((np.arange(H * k) + 0.5) / k - H / 2) * pix
+    pose = (x, y, th)
+    _, y0 = closed_loop.back_project(0.0, 0.0, pose, SC.f, SC.h)
+    _, yu = closed_loop.back_project(1.0, 0.0, pose, SC.f, SC.h)
+    _, yv = closed_loop.back_project(0.0, 1.0, pose, SC.f, SC.h)
+    floor_y = (y0 + (yu - y0) * us)[None, :] + ((yv - y0) * vs)[:, None]
+    lit = (np.abs(floor_y) <= width / 2).reshape(H, k, W, k)
+    expected = lit.sum(axis=(1, 3)) / float(k * k)
+    assert img.dtype == expected.dtype and np.array_equal(img, expected)
+    # and the floor's y is the back projection's at the sub-samples (the affine shortcut)
+    U, V = np.meshgrid(us, vs)
+    _, exact = closed_loop.back_project(U, V, pose, SC.f, SC.h)
+    assert np.allclose(floor_y, exact, rtol=0, atol=1e-9 * max(1.0, float(np.abs(exact).max())))
 
 
 def test_image_loop_tracks_the_ideal_loop():

@@ -148,7 +148,6 @@ def _value(value: Any, memo: dict[int, Any]) -> Any:
     elif isinstance(value, np.generic):
         out = ("scalar", value.dtype.str, repr(value.item()))
     elif isinstance(value, Dispatcher):
-        _REACHED.append(value)
         options = tuple(sorted((k, _value(v, memo)) for k, v in value.targetoptions.items()))
         out = ("numba", options, _function(value.py_func, memo))
     elif isinstance(value, types.FunctionType):
@@ -209,13 +208,8 @@ def _linked(cres: Any) -> list[tuple[str, Any]]:
         if base:
             for sig, ov in d.overloads.items():
                 owners.setdefault(id(ov.library), (base, sig))
-    return [owners[id(lib)] for lib in cres.library._linking_libraries if id(lib) in owners]
-
-
-#: The numba functions met by the picture being taken (its callees among them).
-_REACHED: list[Dispatcher] = []
-#: One list per compilation under way: the callees it compiled or loaded, in order.
-_COMPILING: list[list[tuple[str, Any]]] = []
+    linked = [owners[id(lib)] for lib in cres.library._linking_libraries if id(lib) in owners]
+    return list(dict.fromkeys(linked))
 
 
 class KeyedCache(_Cache):
@@ -245,30 +239,23 @@ class KeyedCache(_Cache):
 
     def _function_key(self) -> str | None:
         if self._base is False:
-            _REACHED.clear()
             try:
                 pic = repr(picture(self._dispatcher))
-            except (Unkeyable, RecursionError):
+            except Exception:  # Unkeyable, too deep, an empty closure cell: not kept
                 self._base = None
             else:
                 self._base = hashlib.sha256(pic.encode() + source_digest().encode()).hexdigest()
-                self._reached = [d for d in _REACHED if d is not self._dispatcher]
-            _REACHED.clear()
         return self._base  # type: ignore[return-value]
 
-    def _callee(self, base: str) -> Dispatcher | None:
-        # the callees the picture met first, then every kernel of the process (a callee read
-        # through a module's attribute, ``rodas.error_norm``, is pictured by the module's name)
-        for d in [*getattr(self, "_reached", ()), *_kernels()]:
+    @staticmethod
+    def _callee(base: str) -> Dispatcher | None:
+        # among every kernel of the process: a callee read through a module's attribute
+        # (``rodas.error_norm``) is pictured by the module's name, not in its caller's picture
+        for d in _kernels():
             cache = d._cache
             if isinstance(cache, KeyedCache) and cache._function_key() == base:
                 return d
         return None
-
-    def _done(self, sig: Any, cres: Any) -> Any:
-        if _COMPILING and self._base:
-            _COMPILING[-1].append((self._base, sig))
-        return cres
 
     def _entry(self, sig: Any, codegen: Any) -> tuple[Path, str] | None:
         where = _folder()
@@ -319,32 +306,29 @@ class KeyedCache(_Cache):
                     callee.compile(callee_sig)
                 rebuilt = CompileResult._rebuild(target_context, *reduced)
                 self.loaded += 1
-                return self._done(sig, rebuilt)
+                return rebuilt
             except Exception:  # foreign or stale: removed, compiled again
                 discard_entry(path)
         return self._compile_and_keep(sig, target_context, path, key)
 
     def _compile_and_keep(self, sig: Any, target_context: Any, path: Path, key: str) -> Any:
         args, return_type = sigutils.normalize_signature(sig)
-        _COMPILING.append([])
-        try:
-            with _names_from(key):
-                cres = self._dispatcher._compiler.compile(args, return_type)
-        finally:
-            deps = _COMPILING.pop()
+        with _names_from(key):
+            cres = self._dispatcher._compiler.compile(args, return_type)
         self.compiled += 1
-        deps += [d for d in _linked(cres) if d not in deps]  # compiled before, linked in too
+        # the kept kernels its code links in, compiled before it or during its compilation
+        deps = _linked(cres)
         if any(not x.can_cache for x in cres.lifted) or cres.library.has_dynamic_globals:
-            return self._done(sig, cres)
+            return cres
         try:
             with warnings.catch_warnings():  # pickle's module scan touches deprecated aliases
                 warnings.simplefilter("ignore", DeprecationWarning)
                 body = serialize.dumps((tuple(deps), cres._reduce()))
             rebuilt = CompileResult._rebuild(target_context, *pickle.loads(body)[1])
         except Exception:
-            return self._done(sig, cres)
+            return cres
         write_entry(path, MAGIC, key, body)
-        return self._done(sig, rebuilt)
+        return rebuilt
 
     def save_overload(self, sig: Any, data: Any) -> None:
         """Nothing: :meth:`load_overload` keeps what it compiles (numba's protocol; no equation).

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..defaults import get_default
 from ..numeric import closed_loop
+from ..numeric.jit import njit
 from ..numeric.scenario import Scenario
 from ..numeric.status import Status
 from ..records import INTERNAL, Record
@@ -24,6 +25,30 @@ from .sampled import SampledRun, reference_columns
 from .sampling import SampledFigures, sampled_figures, sampled_verdict
 
 __all__ = ["ImageLoopStudy", "extract_line", "image_loop", "render_line_image"]
+
+
+@njit(error_model="numpy")
+def _lit_fraction(along, across, half, k, H, W):
+    """Each pixel's fraction of its ``k x k`` sub-samples on the stripe (Eqs. 1-5 inverted).
+
+    The floor's ``y`` at sub-sample ``(row, column)`` of an affine back projection is
+    ``along[column] + across[row]``; a sub-sample is lit when ``|y| <= half``. The same
+    operations as the array expression ``abs(along[None, :] + across[:, None]) <= half``
+    summed over each pixel's sub-samples, without the ``(H k) x (W k)`` arrays (no
+    ``fastmath``: the same bits).
+    """
+    out = np.empty((H, W))
+    kk = float(k * k)
+    for r in range(H):
+        for c in range(W):
+            n = 0
+            for i in range(k):
+                b = across[r * k + i]
+                for j in range(k):
+                    if abs(along[c * k + j] + b) <= half:
+                        n += 1
+            out[r, c] = n / kk
+    return out
 
 
 def render_line_image(
@@ -69,10 +94,11 @@ def render_line_image(
     _, yv = closed_loop.back_project(0.0, 1.0, pose, sc.f, sc.h)
     _, y1 = closed_loop.back_project(1.0, 1.0, pose, sc.f, sc.h)
     if abs((yu - y0) + (yv - y0) + y0 - y1) <= 1e-9 * max(1.0, abs(y1)):
-        floor_y = (y0 + (yu - y0) * us)[None, :] + ((yv - y0) * vs)[:, None]
-    else:  # not affine: back-project every sub-sample
-        U, Vv = np.meshgrid(us, vs)
-        _, floor_y = closed_loop.back_project(U, Vv, pose, sc.f, sc.h)
+        # the floor's y at sub-sample (row, column) is along[column] + across[row]
+        return _lit_fraction(y0 + (yu - y0) * us, (yv - y0) * vs, width / 2, k, H, W)
+    # not affine: back-project every sub-sample
+    U, Vv = np.meshgrid(us, vs)
+    _, floor_y = closed_loop.back_project(U, Vv, pose, sc.f, sc.h)
     lit = np.abs(floor_y) <= width / 2
     count = np.zeros((H, W), dtype=np.int32)
     for i in range(k):  # the k x k sub-samples of each pixel (strided sums beat a reduction)
